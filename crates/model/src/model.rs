@@ -1,0 +1,517 @@
+//! The immutable robot `Model`: a kinematic tree of one-degree-of-freedom joints.
+//!
+//! Links joined by `fixed` joints are merged into the moving body they hang from (their inertia
+//! added, their frame kept), as Pinocchio does. The joint order — the order of q, v, τ — is the
+//! document order of the movable `<joint>` elements; the algorithms walk the tree in a separate
+//! topological order, so a URDF may list joints in any order.
+
+use crate::error::{ModelError, Result};
+use crate::spatial::{Inertia, Mat3, Motion, Placement, Vec3};
+use crate::urdf::{self, UrdfJointKind, UrdfRobot};
+use std::path::Path;
+
+/// Kind of a movable joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis, with position limits.
+    Revolute,
+    /// Rotation about the axis, unbounded.
+    Continuous,
+    /// Translation along the axis.
+    Prismatic,
+}
+
+/// Position, velocity and effort limits of one joint (infinite where the URDF gives none).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimits {
+    /// Lower position limit, rad or m.
+    pub lower: f64,
+    /// Upper position limit, rad or m.
+    pub upper: f64,
+    /// Velocity limit (symmetric), rad/s or m/s.
+    pub velocity: f64,
+    /// Effort limit (symmetric), N·m or N.
+    pub effort: f64,
+}
+
+/// One movable joint and the rigid body it moves.
+#[derive(Clone, Debug)]
+pub struct Joint {
+    /// URDF joint name.
+    pub name: String,
+    /// Kind.
+    pub kind: JointKind,
+    /// Body this joint is attached to (`None`: the fixed base).
+    pub parent: Option<usize>,
+    /// Joint frame at q = 0 in the parent body frame.
+    pub placement: Placement,
+    /// Unit axis in the joint (= body) frame.
+    pub axis: Vec3,
+    /// Motion subspace S in the body frame.
+    pub subspace: Motion,
+    /// Inertia of the body (with fixed-joint children merged) from the URDF, body frame.
+    pub urdf_inertia: Inertia,
+    /// Reflected rotor inertia added to M(q)'s diagonal, kg·m² (or kg).
+    pub armature: f64,
+    /// Limits.
+    pub limits: JointLimits,
+    /// Viscous friction coefficient from `<dynamics damping>` (used by the simulator only).
+    pub damping: f64,
+    /// Coulomb friction from `<dynamics friction>` (used by the simulator only).
+    pub friction: f64,
+}
+
+/// Index of a frame in [`Model::frames`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct FrameId(pub usize);
+
+/// A named frame: every URDF link is one.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// Link name.
+    pub name: String,
+    /// Body the frame moves with (`None`: the fixed base, whose frame is the world frame).
+    pub body: Option<usize>,
+    /// Frame placement in the body frame.
+    pub placement: Placement,
+}
+
+/// A payload: a rigid body attached to a frame, given in that frame's coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Payload {
+    /// Mass, kg (> 0).
+    pub mass: f64,
+    /// Centre of mass in the frame, m.
+    pub com: Vec3,
+    /// Rotational inertia about the centre of mass in frame axes, kg·m² (zero for a point mass).
+    pub inertia: Mat3,
+}
+
+impl Payload {
+    /// A point mass at the frame origin.
+    pub fn point_mass(mass: f64) -> Result<Self> {
+        Self::new(mass, Vec3::zeros(), Mat3::zeros())
+    }
+
+    /// A rigid body; checks that it is physical.
+    pub fn new(mass: f64, com: Vec3, inertia: Mat3) -> Result<Self> {
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(ModelError::Payload {
+                field: "mass",
+                value: format!("{mass}"),
+                reason: "must be positive and finite".into(),
+            });
+        }
+        if !com.iter().all(|x| x.is_finite()) {
+            return Err(ModelError::Payload {
+                field: "com",
+                value: format!("{:?}", com.as_slice()),
+                reason: "must be finite".into(),
+            });
+        }
+        let sym = (inertia - inertia.transpose()).abs().max();
+        let eig = inertia.symmetric_eigenvalues();
+        let scale = eig.abs().max();
+        let (a, b, c) = (eig[0], eig[1], eig[2]);
+        let tol = 1e-9 * scale;
+        let bad = !inertia.iter().all(|x| x.is_finite())
+            || sym > tol
+            || eig.iter().any(|&e| e < -tol)
+            || a + b < c - tol
+            || b + c < a - tol
+            || a + c < b - tol;
+        if bad {
+            return Err(ModelError::Payload {
+                field: "inertia",
+                value: format!("{:?}", inertia.transpose().as_slice()),
+                reason: "must be symmetric, positive semi-definite and satisfy the triangle inequality".into(),
+            });
+        }
+        Ok(Self { mass, com, inertia })
+    }
+}
+
+/// Handle of an attached payload.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PayloadId(usize);
+
+/// Room for this many payloads at once without allocating (more still works, but allocates).
+const PAYLOAD_SLOTS: usize = 8;
+
+/// An immutable robot model (only payloads and gravity can change after loading).
+#[derive(Clone, Debug)]
+pub struct Model {
+    name: String,
+    joints: Vec<Joint>,
+    /// Body inertias in use: URDF inertia plus attached payloads.
+    inertias: Vec<Inertia>,
+    /// Processing order, parents before children.
+    topo: Vec<usize>,
+    frames: Vec<Frame>,
+    gravity: Vec3,
+    payloads: Vec<Option<(FrameId, Payload)>>,
+}
+
+impl Model {
+    /// Load a URDF file.
+    pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ModelError::Io { path: path.to_path_buf(), source })?;
+        Self::from_urdf_str(&text)
+    }
+
+    /// Load a URDF document held in memory.
+    pub fn from_urdf_str(text: &str) -> Result<Self> {
+        Self::from_urdf(&urdf::parse(text)?)
+    }
+
+    /// Build from a parsed URDF: check the tree, merge fixed joints, order the joints.
+    pub fn from_urdf(robot: &UrdfRobot) -> Result<Self> {
+        let nl = robot.links.len();
+        let link_index = |name: &str, joint: &urdf::UrdfJoint, role: &str| {
+            robot.links.iter().position(|l| l.name == name).ok_or_else(|| ModelError::Urdf {
+                element: format!("joint '{}' <{role} link=\"{name}\">", joint.name),
+                line: joint.line,
+                reason: "no link of that name".into(),
+            })
+        };
+        // Per joint: parent and child link indices.
+        let mut joint_links = Vec::with_capacity(robot.joints.len());
+        for j in &robot.joints {
+            joint_links.push((link_index(&j.parent, j, "parent")?, link_index(&j.child, j, "child")?));
+        }
+        // parent_joint[link] = index into robot.joints of the joint whose child is the link.
+        let mut parent_joint: Vec<Option<usize>> = vec![None; nl];
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); nl];
+        for (k, (j, &(p, c))) in robot.joints.iter().zip(&joint_links).enumerate() {
+            if let Some(other) = parent_joint[c] {
+                return Err(ModelError::Urdf {
+                    element: format!("link '{}'", j.child),
+                    line: robot.links[c].line,
+                    reason: format!(
+                        "it is the child of two joints, '{}' and '{}'",
+                        robot.joints[other].name, j.name
+                    ),
+                });
+            }
+            parent_joint[c] = Some(k);
+            children[p].push(k);
+        }
+        let roots: Vec<usize> = (0..nl).filter(|&l| parent_joint[l].is_none()).collect();
+        if roots.len() != 1 {
+            let names: Vec<&str> = roots.iter().map(|&l| robot.links[l].name.as_str()).collect();
+            return Err(ModelError::Urdf {
+                element: format!("robot '{}'", robot.name),
+                line: 0,
+                reason: if roots.is_empty() {
+                    "no root link: the joints form a cycle".into()
+                } else {
+                    format!("several root links ({}): the links must form one tree", names.join(", "))
+                },
+            });
+        }
+        let root = roots[0];
+
+        // Breadth-first from the root: a topological order of links.
+        let mut order = vec![root];
+        let mut head = 0;
+        while head < order.len() {
+            let l = order[head];
+            head += 1;
+            order.extend(children[l].iter().map(|&k| joint_links[k].1));
+        }
+        if order.len() != nl {
+            let stray: Vec<&str> = (0..nl)
+                .filter(|l| !order.contains(l))
+                .map(|l| robot.links[l].name.as_str())
+                .collect();
+            return Err(ModelError::Urdf {
+                element: format!("links {}", stray.join(", ")),
+                line: 0,
+                reason: "joint cycle: these links are not reachable from the root link".into(),
+            });
+        }
+
+        // Body index of each movable joint = its rank among movable joints in document order.
+        let mut body_of_joint: Vec<Option<usize>> = vec![None; robot.joints.len()];
+        let mut nb = 0;
+        for (k, j) in robot.joints.iter().enumerate() {
+            if j.kind != UrdfJointKind::Fixed {
+                body_of_joint[k] = Some(nb);
+                nb += 1;
+            }
+        }
+
+        // For each link: the body it moves with and its placement in that body's frame.
+        let mut link_body: Vec<Option<usize>> = vec![None; nl];
+        let mut link_place: Vec<Placement> = vec![Placement::identity(); nl];
+        let mut joints: Vec<Option<Joint>> = vec![None; nb];
+        let mut topo = Vec::with_capacity(nb);
+        for &l in &order[1..] {
+            let k = parent_joint[l].expect("non-root link has a parent joint");
+            let j = &robot.joints[k];
+            let p = joint_links[k].0;
+            let in_parent_body = link_place[p].compose(&j.origin);
+            match body_of_joint[k] {
+                None => {
+                    link_body[l] = link_body[p];
+                    link_place[l] = in_parent_body;
+                }
+                Some(b) => {
+                    link_body[l] = Some(b);
+                    link_place[l] = Placement::identity();
+                    topo.push(b);
+                    let kind = match j.kind {
+                        UrdfJointKind::Revolute => JointKind::Revolute,
+                        UrdfJointKind::Continuous => JointKind::Continuous,
+                        UrdfJointKind::Prismatic => JointKind::Prismatic,
+                        UrdfJointKind::Fixed => unreachable!(),
+                    };
+                    let subspace = match kind {
+                        JointKind::Prismatic => Motion { linear: j.axis, angular: Vec3::zeros() },
+                        _ => Motion { linear: Vec3::zeros(), angular: j.axis },
+                    };
+                    joints[b] = Some(Joint {
+                        name: j.name.clone(),
+                        kind,
+                        parent: link_body[p],
+                        placement: in_parent_body,
+                        axis: j.axis,
+                        subspace,
+                        urdf_inertia: Inertia::zero(),
+                        armature: 0.0,
+                        limits: JointLimits {
+                            lower: j.limits.lower,
+                            upper: j.limits.upper,
+                            velocity: j.limits.velocity,
+                            effort: j.limits.effort,
+                        },
+                        damping: j.damping,
+                        friction: j.friction,
+                    });
+                }
+            }
+        }
+        let mut joints: Vec<Joint> = joints.into_iter().map(|j| j.expect("every body built")).collect();
+
+        // Merge each link's inertia into its body.
+        for l in 0..nl {
+            if let (Some(b), Some(inertial)) = (link_body[l], &robot.links[l].inertial) {
+                let local = Inertia::from_com(
+                    inertial.mass,
+                    inertial.origin.translation,
+                    inertial.origin.rotation * inertial.inertia * inertial.origin.rotation.transpose(),
+                );
+                joints[b].urdf_inertia += link_place[l].act_inertia(&local);
+            }
+        }
+        for (jn, value) in &robot.armature {
+            let k = robot.joints.iter().position(|j| &j.name == jn).expect("checked in parse");
+            match body_of_joint[k] {
+                Some(b) => joints[b].armature += value,
+                None => {
+                    return Err(ModelError::Urdf {
+                        element: format!("transmission for joint '{jn}'"),
+                        line: robot.joints[k].line,
+                        reason: "a rotor inertia on a fixed joint".into(),
+                    })
+                }
+            }
+        }
+
+        let frames = (0..nl)
+            .map(|l| Frame {
+                name: robot.links[l].name.clone(),
+                body: link_body[l],
+                placement: link_place[l],
+            })
+            .collect();
+        let inertias = joints.iter().map(|j| j.urdf_inertia).collect();
+        let model = Model {
+            name: robot.name.clone(),
+            joints,
+            inertias,
+            topo,
+            frames,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            payloads: Vec::with_capacity(PAYLOAD_SLOTS),
+        };
+        model.check_moves_mass(robot)?;
+        Ok(model)
+    }
+
+    /// Every joint must move some inertia, or M(q) is singular: catches links without
+    /// `<inertial>` where one is needed.
+    fn check_moves_mass(&self, robot: &UrdfRobot) -> Result<()> {
+        let mut data = crate::Data::new(self);
+        let zeros = vec![0.0; self.nv()];
+        let m = crate::crba(self, &mut data, &zeros)?;
+        for (i, j) in self.joints.iter().enumerate() {
+            let scale = m.diagonal().abs().max().max(1e-300);
+            if m[(i, i)] <= 1e-12 * scale {
+                let line = robot.joints.iter().find(|u| u.name == j.name).map_or(0, |u| u.line);
+                return Err(ModelError::Urdf {
+                    element: format!("joint '{}'", j.name),
+                    line,
+                    reason: "it moves no inertia (the links it carries have no <inertial> and it has no \
+                             rotor inertia), so the joint-space inertia matrix would be singular"
+                        .into(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// `<robot name>`.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Number of movable joints (= dimension of q, v, τ).
+    pub fn nv(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The movable joints in q order.
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// Joint names in q order.
+    pub fn joint_names(&self) -> impl Iterator<Item = &str> {
+        self.joints.iter().map(|j| j.name.as_str())
+    }
+
+    /// Bodies in an order where every parent comes before its children.
+    pub fn topological_order(&self) -> &[usize] {
+        &self.topo
+    }
+
+    /// Inertia of body `i` in use (URDF inertia plus payloads), in the body frame.
+    pub fn body_inertia(&self, i: usize) -> &Inertia {
+        &self.inertias[i]
+    }
+
+    /// All frames (one per URDF link).
+    pub fn frames(&self) -> &[Frame] {
+        &self.frames
+    }
+
+    /// A frame by its link name (or by a joint name, meaning the joint's child link).
+    pub fn frame_id(&self, name: &str) -> Result<FrameId> {
+        if let Some(i) = self.frames.iter().position(|f| f.name == name) {
+            return Ok(FrameId(i));
+        }
+        if let Some(b) = self.joints.iter().position(|j| j.name == name) {
+            // A movable joint's frame is its child link's frame, which is the body frame.
+            if let Some(i) = self
+                .frames
+                .iter()
+                .position(|f| f.body == Some(b) && f.placement == Placement::identity())
+            {
+                return Ok(FrameId(i));
+            }
+        }
+        Err(ModelError::UnknownFrame {
+            name: name.to_string(),
+            known: self.frames.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// A frame.
+    pub fn frame(&self, id: FrameId) -> &Frame {
+        &self.frames[id.0]
+    }
+
+    /// Gravity acceleration in the world frame (default `[0, 0, −9.81]` m/s²).
+    pub fn gravity(&self) -> Vec3 {
+        self.gravity
+    }
+
+    /// Set gravity (e.g. a wall or ceiling mount).
+    pub fn set_gravity(&mut self, g: Vec3) -> Result<()> {
+        if !g.iter().all(|x| x.is_finite()) {
+            return Err(ModelError::Gravity { value: [g.x, g.y, g.z] });
+        }
+        self.gravity = g;
+        Ok(())
+    }
+
+    /// Position limits `(lower, upper)` per joint.
+    pub fn position_limits(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.joints.iter().map(|j| (j.limits.lower, j.limits.upper))
+    }
+
+    /// Velocity limits per joint.
+    pub fn velocity_limits(&self) -> impl Iterator<Item = f64> + '_ {
+        self.joints.iter().map(|j| j.limits.velocity)
+    }
+
+    /// Effort limits per joint.
+    pub fn effort_limits(&self) -> impl Iterator<Item = f64> + '_ {
+        self.joints.iter().map(|j| j.limits.effort)
+    }
+
+    /// Attach a payload to a frame. Changes the dynamics from the next call on; no allocation
+    /// while fewer than eight payloads are attached. A payload on a fixed-base frame is
+    /// accepted and has no effect on the dynamics.
+    pub fn attach_payload(&mut self, frame: FrameId, payload: Payload) -> Result<PayloadId> {
+        if frame.0 >= self.frames.len() {
+            return Err(ModelError::Payload {
+                field: "frame",
+                value: format!("{}", frame.0),
+                reason: format!("the model has {} frames", self.frames.len()),
+            });
+        }
+        let slot = match self.payloads.iter().position(Option::is_none) {
+            Some(s) => {
+                self.payloads[s] = Some((frame, payload));
+                s
+            }
+            None => {
+                self.payloads.push(Some((frame, payload)));
+                self.payloads.len() - 1
+            }
+        };
+        if let Some(b) = self.frames[frame.0].body {
+            self.refresh_inertia(b);
+        }
+        Ok(PayloadId(slot))
+    }
+
+    /// Remove a payload; returns it.
+    pub fn detach_payload(&mut self, id: PayloadId) -> Result<Payload> {
+        let taken = self.payloads.get_mut(id.0).and_then(Option::take);
+        let (frame, payload) = taken.ok_or_else(|| ModelError::Payload {
+            field: "id",
+            value: format!("{}", id.0),
+            reason: "no payload attached under this handle".into(),
+        })?;
+        if let Some(b) = self.frames[frame.0].body {
+            self.refresh_inertia(b);
+        }
+        Ok(payload)
+    }
+
+    /// Payloads attached now.
+    pub fn payloads(&self) -> impl Iterator<Item = (PayloadId, FrameId, &Payload)> {
+        self.payloads
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| p.as_ref().map(|(f, pl)| (PayloadId(i), *f, pl)))
+    }
+
+    /// Recompute a body's inertia from its URDF inertia and its payloads (no drift from
+    /// repeated attach/detach).
+    fn refresh_inertia(&mut self, body: usize) {
+        let mut total = self.joints[body].urdf_inertia;
+        for (frame, p) in self.payloads.iter().flatten() {
+            let f = &self.frames[frame.0];
+            if f.body == Some(body) {
+                total += f.placement.act_inertia(&Inertia::from_com(p.mass, p.com, p.inertia));
+            }
+        }
+        self.inertias[body] = total;
+    }
+}

@@ -1,0 +1,472 @@
+//! Spatial algebra: rigid placements, motion and force vectors, rigid-body inertia.
+//!
+//! Conventions (the same as Pinocchio's): a spatial vector stacks its linear part above its
+//! angular part; a motion vector `(v, ω)` is the velocity of the point at the frame origin and the
+//! angular velocity, both in frame coordinates; a force vector `(f, n)` is the force and the moment
+//! about the frame origin.
+
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+
+/// 3-vector of `f64`.
+pub type Vec3 = Vector3<f64>;
+/// 3×3 matrix of `f64`.
+pub type Mat3 = Matrix3<f64>;
+
+/// Skew-symmetric matrix `[a]×` with `[a]× b = a × b`.
+#[inline]
+pub fn skew(a: &Vec3) -> Mat3 {
+    Mat3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// Rotation by `angle` about the unit vector `axis` (Rodrigues' formula).
+#[inline]
+pub fn axis_angle(axis: &Vec3, angle: f64) -> Mat3 {
+    let (s, c) = angle.sin_cos();
+    let k = skew(axis);
+    Mat3::identity() + k * s + k * k * (1.0 - c)
+}
+
+/// A rigid placement `(R, p)` of a child frame in a parent frame: `x_parent = R x_child + p`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    /// Rotation taking child coordinates to parent coordinates.
+    pub rotation: Mat3,
+    /// Position of the child origin in parent coordinates.
+    pub translation: Vec3,
+}
+
+impl Default for Placement {
+    fn default() -> Self {
+        Self::identity()
+    }
+}
+
+impl Placement {
+    /// The identity placement.
+    pub fn identity() -> Self {
+        Self { rotation: Mat3::identity(), translation: Vec3::zeros() }
+    }
+
+    /// Placement from URDF `xyz` and fixed-axis `rpy` (R = Rz(yaw)·Ry(pitch)·Rx(roll)).
+    pub fn from_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Self {
+        let (sr, cr) = rpy[0].sin_cos();
+        let (sp, cp) = rpy[1].sin_cos();
+        let (sy, cy) = rpy[2].sin_cos();
+        let rotation = Mat3::new(
+            cy * cp,
+            cy * sp * sr - sy * cr,
+            cy * sp * cr + sy * sr,
+            sy * cp,
+            sy * sp * sr + cy * cr,
+            sy * sp * cr - cy * sr,
+            -sp,
+            cp * sr,
+            cp * cr,
+        );
+        Self { rotation, translation: Vec3::from(xyz) }
+    }
+
+    /// `self ∘ other`: placement of `other`'s child in `self`'s parent.
+    #[inline]
+    pub fn compose(&self, other: &Placement) -> Placement {
+        Placement {
+            rotation: self.rotation * other.rotation,
+            translation: self.rotation * other.translation + self.translation,
+        }
+    }
+
+    /// The inverse placement.
+    #[inline]
+    pub fn inverse(&self) -> Placement {
+        let rt = self.rotation.transpose();
+        Placement { rotation: rt, translation: -(rt * self.translation) }
+    }
+
+    /// A point given in child coordinates, in parent coordinates.
+    #[inline]
+    pub fn act_point(&self, x: &Vec3) -> Vec3 {
+        self.rotation * x + self.translation
+    }
+
+    /// A motion vector given in the child frame, expressed in the parent frame.
+    #[inline]
+    pub fn act_motion(&self, m: &Motion) -> Motion {
+        let angular = self.rotation * m.angular;
+        Motion { linear: self.rotation * m.linear + self.translation.cross(&angular), angular }
+    }
+
+    /// A motion vector given in the parent frame, expressed in the child frame.
+    #[inline]
+    pub fn inverse_act_motion(&self, m: &Motion) -> Motion {
+        let rt = self.rotation.transpose();
+        Motion {
+            linear: rt * (m.linear - self.translation.cross(&m.angular)),
+            angular: rt * m.angular,
+        }
+    }
+
+    /// A force vector given in the child frame, expressed in the parent frame.
+    #[inline]
+    pub fn act_force(&self, f: &Force) -> Force {
+        let linear = self.rotation * f.linear;
+        Force { linear, angular: self.rotation * f.angular + self.translation.cross(&linear) }
+    }
+
+    /// A rigid-body inertia given in the child frame, expressed in the parent frame.
+    #[inline]
+    pub fn act_inertia(&self, i: &Inertia) -> Inertia {
+        let r = &self.rotation;
+        let p = &self.translation;
+        let rh = r * i.first_moment;
+        let sp = skew(p);
+        let srh = skew(&rh);
+        // Parallel-axis theorem for the inertia about the new origin, written for (m, m·c, I_o).
+        let rot = r * i.rotational * r.transpose() - (sp * srh + srh * sp) - sp * sp * i.mass;
+        Inertia { mass: i.mass, first_moment: rh + p * i.mass, rotational: rot }
+    }
+
+    /// The 6×6 matrix `X` with `X·m = self.inverse_act_motion(m)` (parent → child motion map).
+    pub fn inverse_motion_matrix(&self) -> Matrix6<f64> {
+        let rt = self.rotation.transpose();
+        let mut x = Matrix6::zeros();
+        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&rt);
+        x.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-(rt * skew(&self.translation))));
+        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&rt);
+        x
+    }
+
+    /// `Xᵀ·A·X` for a symmetric 6×6 `A` given in the child frame, with `X` the parent → child
+    /// motion map: the articulated-body inertia `A` expressed in the parent frame.
+    ///
+    /// Written block-wise because it is the inner loop of ABA.
+    #[inline]
+    pub fn act_symmetric6(&self, a: &Matrix6<f64>) -> Matrix6<f64> {
+        let r = &self.rotation;
+        let rt = r.transpose();
+        let p = skew(&self.translation);
+        let ab: Mat3 = a.fixed_view::<3, 3>(0, 0).into_owned();
+        let bb: Mat3 = a.fixed_view::<3, 3>(0, 3).into_owned();
+        let cb: Mat3 = a.fixed_view::<3, 3>(3, 3).into_owned();
+        let a1 = r * ab * rt;
+        let b1 = r * bb * rt;
+        let c1 = r * cb * rt;
+        let pa = p * a1;
+        let tr = b1 - a1 * p; // = -A'P + B' (P is skew: (PA')ᵀ = -A'P)
+        let br = c1 + p * b1 - b1.transpose() * p - pa * p;
+        let mut out = Matrix6::zeros();
+        out.fixed_view_mut::<3, 3>(0, 0).copy_from(&a1);
+        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&tr);
+        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&tr.transpose());
+        out.fixed_view_mut::<3, 3>(3, 3).copy_from(&br);
+        out
+    }
+}
+
+/// A spatial motion vector (twist or spatial acceleration).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Motion {
+    /// Linear part: velocity (or acceleration) of the point at the frame origin.
+    pub linear: Vec3,
+    /// Angular part.
+    pub angular: Vec3,
+}
+
+impl Motion {
+    /// The zero motion.
+    #[inline]
+    pub fn zero() -> Self {
+        Self { linear: Vec3::zeros(), angular: Vec3::zeros() }
+    }
+
+    /// Motion cross product `self × m` (derivative of `m` moving with velocity `self`).
+    #[inline]
+    pub fn cross_motion(&self, m: &Motion) -> Motion {
+        Motion {
+            linear: self.angular.cross(&m.linear) + self.linear.cross(&m.angular),
+            angular: self.angular.cross(&m.angular),
+        }
+    }
+
+    /// Force cross product `self ×* f`.
+    #[inline]
+    pub fn cross_force(&self, f: &Force) -> Force {
+        Force {
+            linear: self.angular.cross(&f.linear),
+            angular: self.angular.cross(&f.angular) + self.linear.cross(&f.linear),
+        }
+    }
+
+    /// Inner product with a force (power).
+    #[inline]
+    pub fn dot(&self, f: &Force) -> f64 {
+        self.linear.dot(&f.linear) + self.angular.dot(&f.angular)
+    }
+
+    /// As a stacked 6-vector `[linear; angular]`.
+    #[inline]
+    pub fn to_vector(&self) -> Vector6<f64> {
+        Vector6::new(
+            self.linear.x,
+            self.linear.y,
+            self.linear.z,
+            self.angular.x,
+            self.angular.y,
+            self.angular.z,
+        )
+    }
+
+    /// From a stacked 6-vector `[linear; angular]`.
+    #[inline]
+    pub fn from_vector(v: &Vector6<f64>) -> Self {
+        Self {
+            linear: Vec3::new(v[0], v[1], v[2]),
+            angular: Vec3::new(v[3], v[4], v[5]),
+        }
+    }
+
+    /// `self + k·m`.
+    #[inline]
+    pub fn add_scaled(&self, m: &Motion, k: f64) -> Motion {
+        Motion { linear: self.linear + m.linear * k, angular: self.angular + m.angular * k }
+    }
+
+    /// The 6×6 matrix of `self ×` (motion cross product).
+    pub fn cross_matrix(&self) -> Matrix6<f64> {
+        let w = skew(&self.angular);
+        let v = skew(&self.linear);
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&v);
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&w);
+        m
+    }
+
+    /// The 6×6 matrix of `self ×*` (force cross product), equal to `-(self ×)ᵀ`.
+    pub fn cross_force_matrix(&self) -> Matrix6<f64> {
+        let w = skew(&self.angular);
+        let v = skew(&self.linear);
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&v);
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&w);
+        m
+    }
+}
+
+/// A spatial force vector (wrench, or momentum).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Force {
+    /// Force.
+    pub linear: Vec3,
+    /// Moment about the frame origin.
+    pub angular: Vec3,
+}
+
+impl Force {
+    /// The zero force.
+    #[inline]
+    pub fn zero() -> Self {
+        Self { linear: Vec3::zeros(), angular: Vec3::zeros() }
+    }
+
+    /// As a stacked 6-vector `[linear; angular]`.
+    #[inline]
+    pub fn to_vector(&self) -> Vector6<f64> {
+        Vector6::new(
+            self.linear.x,
+            self.linear.y,
+            self.linear.z,
+            self.angular.x,
+            self.angular.y,
+            self.angular.z,
+        )
+    }
+
+    /// The 6×6 matrix `B` with `B·m = m ×* self` for every motion `m` (the "bar" operator of
+    /// the Coriolis-matrix factorization).
+    pub fn cross_bar_matrix(&self) -> Matrix6<f64> {
+        let fl = skew(&self.linear);
+        let fa = skew(&self.angular);
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-fl));
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-fl));
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-fa));
+        m
+    }
+}
+
+impl std::ops::Add for Force {
+    type Output = Force;
+    #[inline]
+    fn add(self, o: Force) -> Force {
+        Force { linear: self.linear + o.linear, angular: self.angular + o.angular }
+    }
+}
+
+impl std::ops::AddAssign for Force {
+    #[inline]
+    fn add_assign(&mut self, o: Force) {
+        self.linear += o.linear;
+        self.angular += o.angular;
+    }
+}
+
+/// A rigid-body spatial inertia, stored as mass `m`, first moment `h = m·c` and rotational
+/// inertia about the frame origin `I_o = I_c − m[c]×²`. This form adds by plain summation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inertia {
+    /// Mass, kg.
+    pub mass: f64,
+    /// First moment of mass `m·c` about the frame origin, kg·m.
+    pub first_moment: Vec3,
+    /// Rotational inertia about the frame origin, kg·m².
+    pub rotational: Mat3,
+}
+
+impl Default for Inertia {
+    fn default() -> Self {
+        Self::zero()
+    }
+}
+
+impl Inertia {
+    /// No mass.
+    pub fn zero() -> Self {
+        Self { mass: 0.0, first_moment: Vec3::zeros(), rotational: Mat3::zeros() }
+    }
+
+    /// From mass, centre of mass and rotational inertia about the centre of mass.
+    pub fn from_com(mass: f64, com: Vec3, inertia_com: Mat3) -> Self {
+        let sc = skew(&com);
+        Self { mass, first_moment: com * mass, rotational: inertia_com - sc * sc * mass }
+    }
+
+    /// Centre of mass (zero for a massless body).
+    pub fn com(&self) -> Vec3 {
+        if self.mass > 0.0 {
+            self.first_moment / self.mass
+        } else {
+            Vec3::zeros()
+        }
+    }
+
+    /// Momentum `I·v` of a body moving with twist `v`.
+    #[inline]
+    pub fn apply(&self, v: &Motion) -> Force {
+        let linear = v.linear * self.mass - self.first_moment.cross(&v.angular);
+        let angular = self.rotational * v.angular + self.first_moment.cross(&v.linear);
+        Force { linear, angular }
+    }
+
+    /// The 6×6 matrix of this inertia acting on `[linear; angular]` motions.
+    pub fn to_matrix(&self) -> Matrix6<f64> {
+        let sh = skew(&self.first_moment);
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Mat3::identity() * self.mass));
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-sh));
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&sh);
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rotational);
+        m
+    }
+
+    /// Kinetic energy `½ vᵀ I v` of a body moving with twist `v`.
+    #[inline]
+    pub fn kinetic_energy(&self, v: &Motion) -> f64 {
+        0.5 * v.dot(&self.apply(v))
+    }
+}
+
+impl std::ops::Add for Inertia {
+    type Output = Inertia;
+    #[inline]
+    fn add(self, o: Inertia) -> Inertia {
+        Inertia {
+            mass: self.mass + o.mass,
+            first_moment: self.first_moment + o.first_moment,
+            rotational: self.rotational + o.rotational,
+        }
+    }
+}
+
+impl std::ops::AddAssign for Inertia {
+    #[inline]
+    fn add_assign(&mut self, o: Inertia) {
+        self.mass += o.mass;
+        self.first_moment += o.first_moment;
+        self.rotational += o.rotational;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn placement() -> Placement {
+        Placement::from_xyz_rpy([0.3, -0.2, 0.5], [0.4, -1.1, 2.0])
+    }
+
+    fn inertia() -> Inertia {
+        let ic = Mat3::new(0.03, 0.001, -0.002, 0.001, 0.02, 0.003, -0.002, 0.003, 0.04);
+        Inertia::from_com(2.5, Vec3::new(0.1, -0.05, 0.2), ic)
+    }
+
+    #[test]
+    fn rpy_matches_axis_composition() {
+        let p = Placement::from_xyz_rpy([0.0; 3], [0.4, -1.1, 2.0]);
+        let r = axis_angle(&Vec3::z(), 2.0) * axis_angle(&Vec3::y(), -1.1) * axis_angle(&Vec3::x(), 0.4);
+        assert!((p.rotation - r).norm() < 1e-15);
+    }
+
+    #[test]
+    fn motion_transforms_are_inverse() {
+        let x = placement();
+        let m = Motion { linear: Vec3::new(1.0, 2.0, -3.0), angular: Vec3::new(-0.5, 0.2, 0.7) };
+        let back = x.inverse_act_motion(&x.act_motion(&m));
+        assert!((back.to_vector() - m.to_vector()).norm() < 1e-14);
+        let xm = x.inverse_motion_matrix() * x.act_motion(&m).to_vector();
+        assert!((xm - m.to_vector()).norm() < 1e-14);
+    }
+
+    #[test]
+    fn power_is_frame_invariant() {
+        let x = placement();
+        let m = Motion { linear: Vec3::new(1.0, 2.0, -3.0), angular: Vec3::new(-0.5, 0.2, 0.7) };
+        let f = Force { linear: Vec3::new(0.3, -1.0, 2.0), angular: Vec3::new(1.5, 0.1, -0.4) };
+        let p_child = m.dot(&f);
+        let p_parent = x.act_motion(&m).dot(&x.act_force(&f));
+        assert!((p_child - p_parent).abs() < 1e-13);
+    }
+
+    #[test]
+    fn inertia_transform_commutes_with_apply() {
+        let x = placement();
+        let i = inertia();
+        let v = Motion { linear: Vec3::new(0.2, -0.4, 1.0), angular: Vec3::new(0.9, -0.3, 0.1) };
+        // (X I) (X v) = X (I v)
+        let lhs = x.act_inertia(&i).apply(&x.act_motion(&v));
+        let rhs = x.act_force(&i.apply(&v));
+        assert!((lhs.to_vector() - rhs.to_vector()).norm() < 1e-13);
+        assert!((i.to_matrix() * v.to_vector() - i.apply(&v).to_vector()).norm() < 1e-14);
+    }
+
+    #[test]
+    fn block_congruence_matches_dense_product() {
+        let x = placement();
+        let a = inertia().to_matrix() + Matrix6::from_fn(|r, c| ((r * 7 + c * 3) % 5) as f64 * 0.01);
+        let a = (a + a.transpose()) * 0.5;
+        let xm = x.inverse_motion_matrix();
+        let dense = xm.transpose() * a * xm;
+        assert!((x.act_symmetric6(&a) - dense).norm() < 1e-13);
+    }
+
+    #[test]
+    fn cross_matrices_match_operators() {
+        let v = Motion { linear: Vec3::new(0.2, -0.4, 1.0), angular: Vec3::new(0.9, -0.3, 0.1) };
+        let m = Motion { linear: Vec3::new(1.0, 2.0, -3.0), angular: Vec3::new(-0.5, 0.2, 0.7) };
+        let f = Force { linear: Vec3::new(0.3, -1.0, 2.0), angular: Vec3::new(1.5, 0.1, -0.4) };
+        assert!((v.cross_matrix() * m.to_vector() - v.cross_motion(&m).to_vector()).norm() < 1e-14);
+        assert!((v.cross_force_matrix() * f.to_vector() - v.cross_force(&f).to_vector()).norm() < 1e-14);
+        assert!((f.cross_bar_matrix() * v.to_vector() - v.cross_force(&f).to_vector()).norm() < 1e-14);
+        assert!((v.cross_force_matrix() + v.cross_matrix().transpose()).norm() < 1e-15);
+    }
+}

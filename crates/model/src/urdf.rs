@@ -1,0 +1,462 @@
+//! URDF reading: the XML document into a checked, flat description (links, joints, armature).
+//!
+//! Parsed with `roxmltree` rather than `urdf-rs` so that every error can name the element, the
+//! attribute, its value and the line (see docs/DEPENDENCIES.md). Supported: `revolute`,
+//! `continuous`, `prismatic` and `fixed` joints; Drake's `<drake:rotor_inertia>` and
+//! `<drake:gear_ratio>` inside `<transmission><actuator>` for rotor (armature) inertia.
+
+use crate::error::{ModelError, Result};
+use crate::spatial::{Mat3, Placement, Vec3};
+use roxmltree::Node;
+
+/// Kind of a URDF joint this crate supports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UrdfJointKind {
+    /// Revolute with position limits.
+    Revolute,
+    /// Revolute without position limits.
+    Continuous,
+    /// Translation along the axis.
+    Prismatic,
+    /// Rigid connection.
+    Fixed,
+}
+
+/// An `<inertial>` element, checked to be a physical rigid body.
+#[derive(Clone, Debug)]
+pub struct UrdfInertial {
+    /// Frame of the centre of mass in the link frame.
+    pub origin: Placement,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Rotational inertia about the COM in the `origin` frame, kg·m².
+    pub inertia: Mat3,
+}
+
+/// A `<link>`.
+#[derive(Clone, Debug)]
+pub struct UrdfLink {
+    /// Unique name.
+    pub name: String,
+    /// Inertial data, if the link has an `<inertial>` element.
+    pub inertial: Option<UrdfInertial>,
+    /// Line in the document.
+    pub line: u32,
+}
+
+/// `<limit>` values (infinite where absent).
+#[derive(Clone, Copy, Debug)]
+pub struct UrdfLimits {
+    /// Lower position limit.
+    pub lower: f64,
+    /// Upper position limit.
+    pub upper: f64,
+    /// Velocity limit.
+    pub velocity: f64,
+    /// Effort limit.
+    pub effort: f64,
+}
+
+/// A `<joint>`.
+#[derive(Clone, Debug)]
+pub struct UrdfJoint {
+    /// Unique name.
+    pub name: String,
+    /// Kind.
+    pub kind: UrdfJointKind,
+    /// Joint frame in the parent link frame.
+    pub origin: Placement,
+    /// Parent link name.
+    pub parent: String,
+    /// Child link name.
+    pub child: String,
+    /// Unit axis in the joint frame.
+    pub axis: Vec3,
+    /// Limits.
+    pub limits: UrdfLimits,
+    /// `<dynamics damping>`: viscous friction, N·m·s/rad or N·s/m.
+    pub damping: f64,
+    /// `<dynamics friction>`: Coulomb friction, N·m or N.
+    pub friction: f64,
+    /// Line in the document.
+    pub line: u32,
+}
+
+/// A parsed URDF document.
+#[derive(Clone, Debug)]
+pub struct UrdfRobot {
+    /// `<robot name>`.
+    pub name: String,
+    /// Links in document order.
+    pub links: Vec<UrdfLink>,
+    /// Joints in document order.
+    pub joints: Vec<UrdfJoint>,
+    /// (joint name, reflected rotor inertia) from transmissions.
+    pub armature: Vec<(String, f64)>,
+}
+
+fn line_of(doc: &roxmltree::Document, node: Node) -> u32 {
+    doc.text_pos_at(node.range().start).row
+}
+
+struct Ctx<'a, 'i> {
+    doc: &'a roxmltree::Document<'i>,
+}
+
+impl<'a, 'i> Ctx<'a, 'i> {
+    fn err(&self, node: Node, element: String, reason: impl Into<String>) -> ModelError {
+        ModelError::Urdf { element, line: line_of(self.doc, node), reason: reason.into() }
+    }
+
+    fn numbers<const N: usize>(
+        &self,
+        node: Node,
+        what: &str,
+        attr: &str,
+        default: Option<[f64; N]>,
+    ) -> Result<[f64; N]> {
+        let Some(text) = node.attribute(attr) else {
+            return default.ok_or_else(|| {
+                self.err(node, what.to_string(), format!("attribute '{attr}' is required"))
+            });
+        };
+        let mut out = [0.0; N];
+        let mut count = 0;
+        for tok in text.split_whitespace() {
+            let bad = || {
+                self.err(
+                    node,
+                    format!("{what} {attr}=\"{text}\""),
+                    format!("'{tok}' is not a finite number"),
+                )
+            };
+            let v: f64 = tok.parse().map_err(|_| bad())?;
+            if !v.is_finite() {
+                return Err(bad());
+            }
+            if count < N {
+                out[count] = v;
+            }
+            count += 1;
+        }
+        if count != N {
+            return Err(self.err(
+                node,
+                format!("{what} {attr}=\"{text}\""),
+                format!("expected {N} number(s), found {count}"),
+            ));
+        }
+        Ok(out)
+    }
+
+    fn number(&self, node: Node, what: &str, attr: &str, default: Option<f64>) -> Result<f64> {
+        Ok(self.numbers::<1>(node, what, attr, default.map(|d| [d]))?[0])
+    }
+
+    fn name(&self, node: Node, what: &str) -> Result<String> {
+        match node.attribute("name") {
+            Some(n) if !n.trim().is_empty() => Ok(n.to_string()),
+            _ => Err(self.err(node, format!("<{what}>"), "attribute 'name' is required")),
+        }
+    }
+
+    fn origin(&self, parent: Node, what: &str) -> Result<Placement> {
+        match child(parent, "origin") {
+            None => Ok(Placement::identity()),
+            Some(o) => {
+                let w = format!("{what} <origin>");
+                let xyz = self.numbers::<3>(o, &w, "xyz", Some([0.0; 3]))?;
+                let rpy = self.numbers::<3>(o, &w, "rpy", Some([0.0; 3]))?;
+                Ok(Placement::from_xyz_rpy(xyz, rpy))
+            }
+        }
+    }
+
+    fn inertial(&self, node: Node, link: &str) -> Result<UrdfInertial> {
+        let what = format!("link '{link}' <inertial>");
+        let origin = self.origin(node, &what)?;
+        let mass_node = child(node, "mass")
+            .ok_or_else(|| self.err(node, what.clone(), "missing <mass>"))?;
+        let mass = self.number(mass_node, &format!("link '{link}' <mass>"), "value", None)?;
+        let inode = child(node, "inertia")
+            .ok_or_else(|| self.err(node, what.clone(), "missing <inertia>"))?;
+        let iw = format!("link '{link}' <inertia>");
+        let mut c = [0.0; 6];
+        for (k, a) in ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"].iter().enumerate() {
+            c[k] = self.number(inode, &iw, a, None)?;
+        }
+        let inertia = Mat3::new(c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5]);
+        let all_zero = c.iter().all(|&x| x == 0.0);
+        if mass < 0.0 || (mass == 0.0 && !all_zero) {
+            return Err(self.err(
+                mass_node,
+                format!("link '{link}' <mass value=\"{mass}\">"),
+                "mass must be positive (a massless link has mass 0 and zero inertia, or no <inertial>)",
+            ));
+        }
+        if !all_zero {
+            check_inertia(&inertia).map_err(|reason| {
+                self.err(
+                    inode,
+                    format!(
+                        "link '{link}' <inertia ixx=\"{}\" ixy=\"{}\" ixz=\"{}\" iyy=\"{}\" iyz=\"{}\" izz=\"{}\">",
+                        c[0], c[1], c[2], c[3], c[4], c[5]
+                    ),
+                    reason,
+                )
+            })?;
+        }
+        Ok(UrdfInertial { origin, mass, inertia })
+    }
+
+    fn joint(&self, node: Node) -> Result<UrdfJoint> {
+        let name = self.name(node, "joint")?;
+        let what = format!("joint '{name}'");
+        let ty = node
+            .attribute("type")
+            .ok_or_else(|| self.err(node, what.clone(), "attribute 'type' is required"))?;
+        let kind = match ty {
+            "revolute" => UrdfJointKind::Revolute,
+            "continuous" => UrdfJointKind::Continuous,
+            "prismatic" => UrdfJointKind::Prismatic,
+            "fixed" => UrdfJointKind::Fixed,
+            "floating" | "planar" => {
+                return Err(self.err(
+                    node,
+                    format!("{what} type=\"{ty}\""),
+                    "unsupported joint type (supported: revolute, continuous, prismatic, fixed)",
+                ))
+            }
+            _ => {
+                return Err(self.err(
+                    node,
+                    format!("{what} type=\"{ty}\""),
+                    "unknown joint type (supported: revolute, continuous, prismatic, fixed)",
+                ))
+            }
+        };
+        let link_ref = |tag: &str| -> Result<String> {
+            let n = child(node, tag)
+                .ok_or_else(|| self.err(node, what.clone(), format!("missing <{tag}>")))?;
+            match n.attribute("link") {
+                Some(l) if !l.is_empty() => Ok(l.to_string()),
+                _ => Err(self.err(n, format!("{what} <{tag}>"), "attribute 'link' is required")),
+            }
+        };
+        let parent = link_ref("parent")?;
+        let child_link = link_ref("child")?;
+        let origin = self.origin(node, &what)?;
+        let axis = match child(node, "axis") {
+            None => Vec3::x(),
+            Some(a) => {
+                let xyz = self.numbers::<3>(a, &format!("{what} <axis>"), "xyz", None)?;
+                let v = Vec3::from(xyz);
+                let n = v.norm();
+                if kind != UrdfJointKind::Fixed && n < 1e-12 {
+                    return Err(self.err(
+                        a,
+                        format!("{what} <axis xyz=\"{} {} {}\">", xyz[0], xyz[1], xyz[2]),
+                        "the axis must be a non-zero vector",
+                    ));
+                }
+                if n > 0.0 {
+                    v / n
+                } else {
+                    Vec3::x()
+                }
+            }
+        };
+        let inf = f64::INFINITY;
+        let mut limits = UrdfLimits { lower: -inf, upper: inf, velocity: inf, effort: inf };
+        match child(node, "limit") {
+            Some(l) => {
+                let lw = format!("{what} <limit>");
+                if matches!(kind, UrdfJointKind::Revolute | UrdfJointKind::Prismatic) {
+                    limits.lower = self.number(l, &lw, "lower", Some(0.0))?;
+                    limits.upper = self.number(l, &lw, "upper", Some(0.0))?;
+                    if limits.lower > limits.upper {
+                        return Err(self.err(
+                            l,
+                            format!("{lw} lower=\"{}\" upper=\"{}\"", limits.lower, limits.upper),
+                            "lower limit is above the upper limit",
+                        ));
+                    }
+                }
+                if kind != UrdfJointKind::Fixed {
+                    for (attr, slot) in [("velocity", &mut limits.velocity), ("effort", &mut limits.effort)] {
+                        let v = self.number(l, &lw, attr, None)?;
+                        if v < 0.0 {
+                            return Err(self.err(
+                                l,
+                                format!("{lw} {attr}=\"{v}\""),
+                                "a velocity or effort limit cannot be negative",
+                            ));
+                        }
+                        // URDF convention: 0 means "not given"; treat as unlimited.
+                        *slot = if v == 0.0 { inf } else { v };
+                    }
+                }
+            }
+            None => {
+                if matches!(kind, UrdfJointKind::Revolute | UrdfJointKind::Prismatic) {
+                    return Err(self.err(
+                        node,
+                        what.clone(),
+                        format!("a {ty} joint needs a <limit> element (URDF specification)"),
+                    ));
+                }
+            }
+        }
+        let (mut damping, mut friction) = (0.0, 0.0);
+        if let Some(d) = child(node, "dynamics") {
+            let dw = format!("{what} <dynamics>");
+            damping = self.number(d, &dw, "damping", Some(0.0))?;
+            friction = self.number(d, &dw, "friction", Some(0.0))?;
+            if damping < 0.0 || friction < 0.0 {
+                return Err(self.err(
+                    d,
+                    format!("{dw} damping=\"{damping}\" friction=\"{friction}\""),
+                    "damping and friction cannot be negative",
+                ));
+            }
+        }
+        if let Some(m) = child(node, "mimic") {
+            return Err(self.err(m, format!("{what} <mimic>"), "mimic joints are not supported"));
+        }
+        Ok(UrdfJoint {
+            name,
+            kind,
+            origin,
+            parent,
+            child: child_link,
+            axis,
+            limits,
+            damping,
+            friction,
+            line: line_of(self.doc, node),
+        })
+    }
+
+    fn transmission(&self, node: Node, out: &mut Vec<(String, f64)>) -> Result<()> {
+        let tname = node.attribute("name").unwrap_or("");
+        let what = format!("transmission '{tname}'");
+        let mut rotor = None;
+        let mut gear = 1.0;
+        for act in node.children().filter(|n| n.has_tag_name("actuator")) {
+            for e in act.children().filter(|n| n.is_element()) {
+                match e.tag_name().name() {
+                    "rotor_inertia" => {
+                        let v = self.number(e, &format!("{what} <rotor_inertia>"), "value", None)?;
+                        if v < 0.0 {
+                            return Err(self.err(
+                                e,
+                                format!("{what} <rotor_inertia value=\"{v}\">"),
+                                "rotor inertia cannot be negative",
+                            ));
+                        }
+                        rotor = Some(v);
+                    }
+                    "gear_ratio" => {
+                        gear = self.number(e, &format!("{what} <gear_ratio>"), "value", None)?;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        if let Some(r) = rotor {
+            let joints: Vec<Node> = node.children().filter(|n| n.has_tag_name("joint")).collect();
+            if joints.len() != 1 {
+                return Err(self.err(
+                    node,
+                    what,
+                    format!("a rotor inertia needs exactly one <joint>, found {}", joints.len()),
+                ));
+            }
+            let jn = self.name(joints[0], "joint")?;
+            out.push((jn, r * gear * gear));
+        }
+        Ok(())
+    }
+}
+
+fn child<'a, 'i>(node: Node<'a, 'i>, tag: &str) -> Option<Node<'a, 'i>> {
+    node.children().find(|n| n.is_element() && n.tag_name().name() == tag)
+}
+
+/// Positive definite and physically realizable (triangle inequality on principal moments).
+fn check_inertia(i: &Mat3) -> std::result::Result<(), String> {
+    let eig = i.symmetric_eigenvalues();
+    let scale = eig.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    let tol = 1e-9 * scale;
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
+    if eig.iter().any(|&e| e <= 0.0) {
+        return Err(format!(
+            "not positive definite (principal moments {a:.6e}, {b:.6e}, {c:.6e})"
+        ));
+    }
+    if a + b < c - tol || b + c < a - tol || a + c < b - tol {
+        return Err(format!(
+            "principal moments {a:.6e}, {b:.6e}, {c:.6e} violate the triangle inequality"
+        ));
+    }
+    Ok(())
+}
+
+/// Parse a URDF document held in memory.
+pub fn parse(text: &str) -> Result<UrdfRobot> {
+    let opts = roxmltree::ParsingOptions { allow_dtd: true, ..Default::default() };
+    let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| {
+        let p = e.pos();
+        ModelError::Xml { line: p.row, column: p.col, message: e.to_string() }
+    })?;
+    let ctx = Ctx { doc: &doc };
+    let root = doc.root_element();
+    if root.tag_name().name() != "robot" {
+        return Err(ctx.err(
+            root,
+            format!("<{}>", root.tag_name().name()),
+            "the root element must be <robot>",
+        ));
+    }
+    let name = root.attribute("name").unwrap_or("robot").to_string();
+    let mut links = Vec::new();
+    let mut joints: Vec<UrdfJoint> = Vec::new();
+    let mut armature = Vec::new();
+    for node in root.children().filter(|n| n.is_element()) {
+        match node.tag_name().name() {
+            "link" => {
+                let lname = ctx.name(node, "link")?;
+                if links.iter().any(|l: &UrdfLink| l.name == lname) {
+                    return Err(ctx.err(node, format!("link '{lname}'"), "duplicate link name"));
+                }
+                let inertial = match child(node, "inertial") {
+                    Some(i) => Some(ctx.inertial(i, &lname)?),
+                    None => None,
+                };
+                links.push(UrdfLink { name: lname, inertial, line: line_of(&doc, node) });
+            }
+            "joint" => {
+                let j = ctx.joint(node)?;
+                if joints.iter().any(|o| o.name == j.name) {
+                    return Err(ctx.err(node, format!("joint '{}'", j.name), "duplicate joint name"));
+                }
+                joints.push(j);
+            }
+            "transmission" => ctx.transmission(node, &mut armature)?,
+            _ => {}
+        }
+    }
+    if links.is_empty() {
+        return Err(ctx.err(root, format!("robot '{name}'"), "no <link> elements"));
+    }
+    for (jn, _) in &armature {
+        if !joints.iter().any(|j| &j.name == jn) {
+            return Err(ModelError::Urdf {
+                element: format!("transmission for joint '{jn}'"),
+                line: 0,
+                reason: "no joint of that name".into(),
+            });
+        }
+    }
+    Ok(UrdfRobot { name, links, joints, armature })
+}
