@@ -5,7 +5,7 @@
 //! Christoffel-consistent factorization, so Ṁ − 2C is skew-symmetric.
 
 use crate::data::Data;
-use crate::error::{check_vector, ModelError, Result};
+use crate::error::{check_data, check_vector, ModelError, Result};
 use crate::kinematics::{fk_unchecked, joint_placement};
 use crate::model::Model;
 use crate::spatial::{Force, Motion, Placement};
@@ -34,10 +34,7 @@ fn rnea_impl(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a: Op
         };
         let s = &j.subspace;
         let vi = x.inverse_act_motion(&v_parent).add_scaled(s, qd);
-        let ai = x
-            .inverse_act_motion(&a_parent)
-            .add_scaled(s, qdd)
-            .add_scaled(&vi.cross_motion(s), qd);
+        let ai = x.inverse_act_motion(&a_parent).add_scaled(s, qdd).add_scaled(&vi.cross_motion(s), qd);
         let inertia = model.body_inertia(i);
         data.f[i] = inertia.apply(&ai) + vi.cross_force(&inertia.apply(&vi));
         data.v[i] = vi;
@@ -54,8 +51,15 @@ fn rnea_impl(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a: Op
 }
 
 /// Inverse dynamics τ = M(q)q̈ + C(q, q̇)q̇ + g(q) into `data.tau`.
-pub fn rnea<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], a: &[f64]) -> Result<&'d DVector<f64>> {
+pub fn rnea<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+) -> Result<&'d DVector<f64>> {
     let n = model.nv();
+    check_data(model, data)?;
     check_vector("q", q, n)?;
     check_vector("v", v, n)?;
     check_vector("a", a, n)?;
@@ -64,8 +68,14 @@ pub fn rnea<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], a: &[f6
 }
 
 /// Nonlinear effects h(q, q̇) = C(q, q̇)q̇ + g(q) into `data.nle`.
-pub fn nonlinear_effects<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64]) -> Result<&'d DVector<f64>> {
+pub fn nonlinear_effects<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<&'d DVector<f64>> {
     let n = model.nv();
+    check_data(model, data)?;
     check_vector("q", q, n)?;
     check_vector("v", v, n)?;
     rnea_impl(model, data, q, Some(v), None);
@@ -75,6 +85,7 @@ pub fn nonlinear_effects<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[
 
 /// Generalized gravity g(q) into `data.g`.
 pub fn gravity_torque<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DVector<f64>> {
+    check_data(model, data)?;
     check_vector("q", q, model.nv())?;
     rnea_impl(model, data, q, None, None);
     data.g.copy_from(&data.tau);
@@ -83,6 +94,7 @@ pub fn gravity_torque<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Resul
 
 /// Composite rigid-body algorithm: the full symmetric M(q) into `data.m`.
 pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMatrix<f64>> {
+    check_data(model, data)?;
     check_vector("q", q, model.nv())?;
     fk_unchecked(model, data, q);
     for i in 0..model.nv() {
@@ -116,8 +128,14 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
 ///
 /// World-frame factorization C = Σᵢ Jᵢᵀ(Iᵢ J̇ᵢ + Bᵢ Jᵢ) with Bᵢ = ½[(vᵢ×*)Iᵢ − Iᵢ(vᵢ×) + (Iᵢvᵢ)×̄*]
 /// (Echeandia & Wensing, 2021); Bᵢ's last term makes C the one given by Christoffel symbols.
-pub fn coriolis_matrix<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64]) -> Result<&'d DMatrix<f64>> {
+pub fn coriolis_matrix<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<&'d DMatrix<f64>> {
     let n = model.nv();
+    check_data(model, data)?;
     check_vector("q", q, n)?;
     check_vector("v", v, n)?;
     fk_unchecked(model, data, q);
@@ -169,8 +187,15 @@ pub fn coriolis_matrix<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f6
 /// Articulated-body algorithm: q̈ = M(q)⁻¹(τ − h(q, q̇)) into `data.ddq`.
 ///
 /// Fails with [`ModelError::SingularInertia`] where an articulated inertia vanishes.
-pub fn aba<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], tau: &[f64]) -> Result<&'d DVector<f64>> {
+pub fn aba<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+) -> Result<&'d DVector<f64>> {
     let n = model.nv();
+    check_data(model, data)?;
     check_vector("q", q, n)?;
     check_vector("v", v, n)?;
     check_vector("tau", tau, n)?;
@@ -202,7 +227,7 @@ pub fn aba<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], tau: &[f
         let s = j.subspace.to_vector();
         let u = data.ia[i] * s;
         let d = s.dot(&u) + j.armature;
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return Err(ModelError::SingularInertia { joint: j.name.clone(), pivot: d });
         }
         let uu = tau[i] - s.dot(&data.pa[i]);
@@ -245,6 +270,7 @@ fn force_from(v: &Vector6<f64>) -> Force {
 /// Kinetic energy ½ q̇ᵀ M(q) q̇ (bodies plus rotors). Leaves body twists in `data.v`.
 pub fn kinetic_energy(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<f64> {
     let n = model.nv();
+    check_data(model, data)?;
     check_vector("q", q, n)?;
     check_vector("v", v, n)?;
     let mut e = 0.0;

@@ -86,7 +86,9 @@ pub enum ModelError {
         value: [f64; 3],
     },
     /// The joint-space inertia matrix is not positive definite at this configuration.
-    #[error("the joint-space inertia matrix is singular at this configuration (pivot {pivot} of joint '{joint}')")]
+    #[error(
+        "the joint-space inertia matrix is singular at this configuration (pivot {pivot} of joint '{joint}')"
+    )]
     SingularInertia {
         /// The joint whose articulated inertia vanished.
         joint: String,
@@ -97,6 +99,15 @@ pub enum ModelError {
 
 /// Result alias of this crate.
 pub type Result<T> = std::result::Result<T, ModelError>;
+
+/// Check that `data` was made for a model of `model`'s size.
+pub(crate) fn check_data(model: &crate::Model, data: &crate::Data) -> Result<()> {
+    let found = data.tau.len();
+    if found != model.nv() {
+        return Err(ModelError::Dimension { field: "data", expected: model.nv(), found });
+    }
+    Ok(())
+}
 
 /// Check that `x` has `n` finite entries.
 pub(crate) fn check_vector(field: &'static str, x: &[f64], n: usize) -> Result<()> {

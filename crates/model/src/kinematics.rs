@@ -4,7 +4,7 @@
 //! frame origin, in world axes, linear part first.
 
 use crate::data::Data;
-use crate::error::{check_vector, Result};
+use crate::error::{check_data, check_vector, Result};
 use crate::model::{FrameId, Joint, JointKind, Model};
 use crate::spatial::{axis_angle, Mat3, Motion, Placement};
 use nalgebra::{Matrix6xX, Vector6};
@@ -23,6 +23,7 @@ pub(crate) fn joint_placement(joint: &Joint, q: f64) -> Placement {
 
 /// Body placements `data.li_m_i` and `data.o_m_i` at configuration `q`.
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
+    check_data(model, data)?;
     check_vector("q", q, model.nv())?;
     fk_unchecked(model, data, q);
     Ok(())
@@ -41,12 +42,13 @@ pub(crate) fn fk_unchecked(model: &Model, data: &mut Data, q: &[f64]) {
 
 /// World placement of a frame, from the body placements of the last kinematics call
 /// (`forward_kinematics`, or any dynamics algorithm, at the same q).
-pub fn frame_placement(model: &Model, data: &Data, frame: FrameId) -> Placement {
-    let f = model.frame(frame);
-    match f.body {
+pub fn frame_placement(model: &Model, data: &Data, frame: FrameId) -> Result<Placement> {
+    check_data(model, data)?;
+    let f = model.frame(frame)?;
+    Ok(match f.body {
         Some(b) => data.o_m_i[b].compose(&f.placement),
         None => f.placement,
-    }
+    })
 }
 
 /// Frame Jacobian at `q` into `data.jacobian` (6×n; rows: linear velocity of the frame origin,
@@ -59,14 +61,9 @@ pub fn frame_jacobian<'d>(
     frame: FrameId,
 ) -> Result<&'d Matrix6xX<f64>> {
     forward_kinematics(model, data, q)?;
-    jacobian_from_placements(model, data, frame);
-    Ok(&data.jacobian)
-}
-
-fn jacobian_from_placements(model: &Model, data: &mut Data, frame: FrameId) {
+    let p = frame_placement(model, data, frame)?.translation;
     data.jacobian.fill(0.0);
-    let p = frame_placement(model, data, frame).translation;
-    let mut body = model.frame(frame).body;
+    let mut body = model.frame(frame)?.body;
     while let Some(i) = body {
         let j = &model.joints()[i];
         let o = &data.o_m_i[i];
@@ -81,6 +78,7 @@ fn jacobian_from_placements(model: &Model, data: &mut Data, frame: FrameId) {
         data.jacobian.set_column(i, &col);
         body = j.parent;
     }
+    Ok(&data.jacobian)
 }
 
 /// J̇(q, q̇)q̇ of a frame: the classical acceleration of the frame origin (linear, then angular;
@@ -93,8 +91,10 @@ pub fn frame_jdot_qdot(
     frame: FrameId,
 ) -> Result<Vector6<f64>> {
     let n = model.nv();
+    check_data(model, data)?;
     check_vector("q", q, n)?;
     check_vector("v", v, n)?;
+    let f = model.frame(frame)?;
     for &i in model.topological_order() {
         let j = &model.joints()[i];
         data.li_m_i[i] = joint_placement(j, q[i]);
@@ -115,7 +115,6 @@ pub fn frame_jdot_qdot(
         data.v[i] = vi;
         data.a[i] = ai;
     }
-    let f = model.frame(frame);
     let Some(b) = f.body else { return Ok(Vector6::zeros()) };
     let (vb, ab) = (data.v[b], data.a[b]);
     let r = f.placement.translation;

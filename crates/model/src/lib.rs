@@ -20,6 +20,7 @@
 
 #![warn(missing_docs)]
 
+pub mod analysis;
 mod data;
 mod dynamics;
 mod error;
@@ -30,7 +31,9 @@ pub mod spatial;
 pub mod urdf;
 
 pub use data::Data;
-pub use dynamics::{aba, coriolis_matrix, crba, gravity_torque, kinetic_energy, nonlinear_effects, potential_energy, rnea};
+pub use dynamics::{
+    aba, coriolis_matrix, crba, gravity_torque, kinetic_energy, nonlinear_effects, potential_energy, rnea,
+};
 pub use error::{ModelError, Result};
 pub use kinematics::{forward_kinematics, frame_jacobian, frame_jdot_qdot, frame_placement};
 pub use model::{Frame, FrameId, Joint, JointKind, JointLimits, Model, Payload, PayloadId};

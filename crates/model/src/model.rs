@@ -63,7 +63,14 @@ pub struct Joint {
 
 /// Index of a frame in [`Model::frames`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct FrameId(pub usize);
+pub struct FrameId(usize);
+
+impl FrameId {
+    /// Position in [`Model::frames`].
+    pub fn index(self) -> usize {
+        self.0
+    }
+}
 
 /// A named frame: every URDF link is one.
 #[derive(Clone, Debug)]
@@ -124,7 +131,8 @@ impl Payload {
             return Err(ModelError::Payload {
                 field: "inertia",
                 value: format!("{:?}", inertia.transpose().as_slice()),
-                reason: "must be symmetric, positive semi-definite and satisfy the triangle inequality".into(),
+                reason: "must be symmetric, positive semi-definite and satisfy the triangle inequality"
+                    .into(),
             });
         }
         Ok(Self { mass, com, inertia })
@@ -204,8 +212,21 @@ impl Model {
             return Err(ModelError::Urdf {
                 element: format!("robot '{}'", robot.name),
                 line: 0,
-                reason: if roots.is_empty() {
-                    "no root link: the joints form a cycle".into()
+                reason: if nl == 0 {
+                    "no links".into()
+                } else if roots.is_empty() {
+                    // Every link has a parent joint: walk up from a link until one repeats; the
+                    // joints walked since its first visit form the cycle.
+                    let mut walked: Vec<(usize, usize)> = Vec::new();
+                    let mut l = 0;
+                    while let Some(k) = parent_joint[l].filter(|_| walked.iter().all(|&(s, _)| s != l)) {
+                        walked.push((l, k));
+                        l = joint_links[k].0;
+                    }
+                    let start = walked.iter().position(|&(s, _)| s == l).unwrap_or(0);
+                    let cycle: Vec<&str> =
+                        walked[start..].iter().rev().map(|&(_, k)| robot.joints[k].name.as_str()).collect();
+                    format!("no root link: the joints {} form a cycle", cycle.join(", "))
                 } else {
                     format!("several root links ({}): the links must form one tree", names.join(", "))
                 },
@@ -222,10 +243,8 @@ impl Model {
             order.extend(children[l].iter().map(|&k| joint_links[k].1));
         }
         if order.len() != nl {
-            let stray: Vec<&str> = (0..nl)
-                .filter(|l| !order.contains(l))
-                .map(|l| robot.links[l].name.as_str())
-                .collect();
+            let stray: Vec<&str> =
+                (0..nl).filter(|l| !order.contains(l)).map(|l| robot.links[l].name.as_str()).collect();
             return Err(ModelError::Urdf {
                 element: format!("links {}", stray.join(", ")),
                 line: 0,
@@ -307,7 +326,13 @@ impl Model {
             }
         }
         for (jn, value) in &robot.armature {
-            let k = robot.joints.iter().position(|j| &j.name == jn).expect("checked in parse");
+            let Some(k) = robot.joints.iter().position(|j| &j.name == jn) else {
+                return Err(ModelError::Urdf {
+                    element: format!("transmission for joint '{jn}'"),
+                    line: 0,
+                    reason: "no joint of that name".into(),
+                });
+            };
             match body_of_joint[k] {
                 Some(b) => joints[b].armature += value,
                 None => {
@@ -405,10 +430,8 @@ impl Model {
         }
         if let Some(b) = self.joints.iter().position(|j| j.name == name) {
             // A movable joint's frame is its child link's frame, which is the body frame.
-            if let Some(i) = self
-                .frames
-                .iter()
-                .position(|f| f.body == Some(b) && f.placement == Placement::identity())
+            if let Some(i) =
+                self.frames.iter().position(|f| f.body == Some(b) && f.placement == Placement::identity())
             {
                 return Ok(FrameId(i));
             }
@@ -419,9 +442,12 @@ impl Model {
         })
     }
 
-    /// A frame.
-    pub fn frame(&self, id: FrameId) -> &Frame {
-        &self.frames[id.0]
+    /// A frame; an error for a handle that came from another model.
+    pub fn frame(&self, id: FrameId) -> Result<&Frame> {
+        self.frames.get(id.0).ok_or_else(|| ModelError::UnknownFrame {
+            name: format!("#{}", id.0),
+            known: format!("{} frames", self.frames.len()),
+        })
     }
 
     /// Gravity acceleration in the world frame (default `[0, 0, −9.81]` m/s²).
@@ -457,13 +483,7 @@ impl Model {
     /// while fewer than eight payloads are attached. A payload on a fixed-base frame is
     /// accepted and has no effect on the dynamics.
     pub fn attach_payload(&mut self, frame: FrameId, payload: Payload) -> Result<PayloadId> {
-        if frame.0 >= self.frames.len() {
-            return Err(ModelError::Payload {
-                field: "frame",
-                value: format!("{}", frame.0),
-                reason: format!("the model has {} frames", self.frames.len()),
-            });
-        }
+        self.frame(frame)?;
         let slot = match self.payloads.iter().position(Option::is_none) {
             Some(s) => {
                 self.payloads[s] = Some((frame, payload));
@@ -496,10 +516,7 @@ impl Model {
 
     /// Payloads attached now.
     pub fn payloads(&self) -> impl Iterator<Item = (PayloadId, FrameId, &Payload)> {
-        self.payloads
-            .iter()
-            .enumerate()
-            .filter_map(|(i, p)| p.as_ref().map(|(f, pl)| (PayloadId(i), *f, pl)))
+        self.payloads.iter().enumerate().filter_map(|(i, p)| p.as_ref().map(|(f, pl)| (PayloadId(i), *f, pl)))
     }
 
     /// Recompute a body's inertia from its URDF inertia and its payloads (no drift from

@@ -99,10 +99,7 @@ impl Placement {
     #[inline]
     pub fn inverse_act_motion(&self, m: &Motion) -> Motion {
         let rt = self.rotation.transpose();
-        Motion {
-            linear: rt * (m.linear - self.translation.cross(&m.angular)),
-            angular: rt * m.angular,
-        }
+        Motion { linear: rt * (m.linear - self.translation.cross(&m.angular)), angular: rt * m.angular }
     }
 
     /// A force vector given in the child frame, expressed in the parent frame.
@@ -218,10 +215,7 @@ impl Motion {
     /// From a stacked 6-vector `[linear; angular]`.
     #[inline]
     pub fn from_vector(v: &Vector6<f64>) -> Self {
-        Self {
-            linear: Vec3::new(v[0], v[1], v[2]),
-            angular: Vec3::new(v[3], v[4], v[5]),
-        }
+        Self { linear: Vec3::new(v[0], v[1], v[2]), angular: Vec3::new(v[3], v[4], v[5]) }
     }
 
     /// `self + k·m`.

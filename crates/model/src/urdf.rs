@@ -116,19 +116,14 @@ impl<'a, 'i> Ctx<'a, 'i> {
         default: Option<[f64; N]>,
     ) -> Result<[f64; N]> {
         let Some(text) = node.attribute(attr) else {
-            return default.ok_or_else(|| {
-                self.err(node, what.to_string(), format!("attribute '{attr}' is required"))
-            });
+            return default
+                .ok_or_else(|| self.err(node, what.to_string(), format!("attribute '{attr}' is required")));
         };
         let mut out = [0.0; N];
         let mut count = 0;
         for tok in text.split_whitespace() {
             let bad = || {
-                self.err(
-                    node,
-                    format!("{what} {attr}=\"{text}\""),
-                    format!("'{tok}' is not a finite number"),
-                )
+                self.err(node, format!("{what} {attr}=\"{text}\""), format!("'{tok}' is not a finite number"))
             };
             let v: f64 = tok.parse().map_err(|_| bad())?;
             if !v.is_finite() {
@@ -175,11 +170,10 @@ impl<'a, 'i> Ctx<'a, 'i> {
     fn inertial(&self, node: Node, link: &str) -> Result<UrdfInertial> {
         let what = format!("link '{link}' <inertial>");
         let origin = self.origin(node, &what)?;
-        let mass_node = child(node, "mass")
-            .ok_or_else(|| self.err(node, what.clone(), "missing <mass>"))?;
+        let mass_node = child(node, "mass").ok_or_else(|| self.err(node, what.clone(), "missing <mass>"))?;
         let mass = self.number(mass_node, &format!("link '{link}' <mass>"), "value", None)?;
-        let inode = child(node, "inertia")
-            .ok_or_else(|| self.err(node, what.clone(), "missing <inertia>"))?;
+        let inode =
+            child(node, "inertia").ok_or_else(|| self.err(node, what.clone(), "missing <inertia>"))?;
         let iw = format!("link '{link}' <inertia>");
         let mut c = [0.0; 6];
         for (k, a) in ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"].iter().enumerate() {
@@ -236,8 +230,8 @@ impl<'a, 'i> Ctx<'a, 'i> {
             }
         };
         let link_ref = |tag: &str| -> Result<String> {
-            let n = child(node, tag)
-                .ok_or_else(|| self.err(node, what.clone(), format!("missing <{tag}>")))?;
+            let n =
+                child(node, tag).ok_or_else(|| self.err(node, what.clone(), format!("missing <{tag}>")))?;
             match n.attribute("link") {
                 Some(l) if !l.is_empty() => Ok(l.to_string()),
                 _ => Err(self.err(n, format!("{what} <{tag}>"), "attribute 'link' is required")),
@@ -390,14 +384,10 @@ fn check_inertia(i: &Mat3) -> std::result::Result<(), String> {
     let tol = 1e-9 * scale;
     let (a, b, c) = (eig[0], eig[1], eig[2]);
     if eig.iter().any(|&e| e <= 0.0) {
-        return Err(format!(
-            "not positive definite (principal moments {a:.6e}, {b:.6e}, {c:.6e})"
-        ));
+        return Err(format!("not positive definite (principal moments {a:.6e}, {b:.6e}, {c:.6e})"));
     }
     if a + b < c - tol || b + c < a - tol || a + c < b - tol {
-        return Err(format!(
-            "principal moments {a:.6e}, {b:.6e}, {c:.6e} violate the triangle inequality"
-        ));
+        return Err(format!("principal moments {a:.6e}, {b:.6e}, {c:.6e} violate the triangle inequality"));
     }
     Ok(())
 }

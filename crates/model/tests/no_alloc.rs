@@ -54,7 +54,7 @@ fn exercise(name: &str) {
             coriolis_matrix(&model, &mut data, &q, &v).unwrap();
             aba(&model, &mut data, &q, &v, &a).unwrap();
             forward_kinematics(&model, &mut data, &q).unwrap();
-            let _ = frame_placement(&model, &data, tool);
+            let _ = frame_placement(&model, &data, tool).unwrap();
             frame_jacobian(&model, &mut data, &q, tool).unwrap();
             frame_jdot_qdot(&model, &mut data, &q, &v, tool).unwrap();
             kinetic_energy(&model, &mut data, &q, &v).unwrap();

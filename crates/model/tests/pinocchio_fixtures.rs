@@ -95,15 +95,18 @@ fn check(name: &str) {
             rel_err(&row_major(crba(&model, &mut data, &case.q).unwrap()), &flat(&case.m)),
             rel_err(nonlinear_effects(&model, &mut data, &case.q, &case.v).unwrap().as_slice(), &case.h),
             rel_err(gravity_torque(&model, &mut data, &case.q).unwrap().as_slice(), &case.g),
-            rel_err(&row_major(coriolis_matrix(&model, &mut data, &case.q, &case.v).unwrap()), &flat(&case.c)),
+            rel_err(
+                &row_major(coriolis_matrix(&model, &mut data, &case.q, &case.v).unwrap()),
+                &flat(&case.c),
+            ),
             rel_err(aba(&model, &mut data, &case.q, &case.v, &case.tau_in).unwrap().as_slice(), &case.qdd),
             {
                 forward_kinematics(&model, &mut data, &case.q).unwrap();
-                let p = frame_placement(&model, &data, frame);
+                let p = frame_placement(&model, &data, frame).unwrap();
                 rel_err(p.translation.as_slice(), &case.pose.translation)
             },
             {
-                let p = frame_placement(&model, &data, frame);
+                let p = frame_placement(&model, &data, frame).unwrap();
                 rel_err(p.rotation.transpose().as_slice(), &flat(&case.pose.rotation))
             },
             {

@@ -48,7 +48,8 @@ fn mdot_minus_two_c_is_skew_symmetric() {
             let eps = 1e-6;
             let qp: Vec<f64> = q.iter().zip(&v).map(|(q, v)| q + eps * v).collect();
             let qm: Vec<f64> = q.iter().zip(&v).map(|(q, v)| q - eps * v).collect();
-            let mdot = (mass_matrix(&model, &mut data, &qp) - mass_matrix(&model, &mut data, &qm)) / (2.0 * eps);
+            let mdot =
+                (mass_matrix(&model, &mut data, &qp) - mass_matrix(&model, &mut data, &qm)) / (2.0 * eps);
             let c = coriolis_matrix(&model, &mut data, &q, &v).unwrap().clone();
             let n = mdot - &c * 2.0;
             let asym = (&n + n.transpose()).abs().max();
@@ -95,7 +96,11 @@ fn kinetic_energy_is_half_qdot_m_qdot_and_gravity_is_potential_gradient() {
                 let dv = (potential_energy(&model, &mut data, &qp).unwrap()
                     - potential_energy(&model, &mut data, &qm).unwrap())
                     / (2.0 * eps);
-                assert!((dv - g[k]).abs() < 1e-6 * (1.0 + g[k].abs()), "{name}: ∂V/∂q{k} = {dv} vs g = {}", g[k]);
+                assert!(
+                    (dv - g[k]).abs() < 1e-6 * (1.0 + g[k].abs()),
+                    "{name}: ∂V/∂q{k} = {dv} vs g = {}",
+                    g[k]
+                );
             }
         }
     }
@@ -138,9 +143,9 @@ fn jacobian_matches_finite_differences_of_the_frame_pose() {
                 qp[k] += eps;
                 qm[k] -= eps;
                 forward_kinematics(&model, &mut data, &qp).unwrap();
-                let pp = frame_placement(&model, &data, frame);
+                let pp = frame_placement(&model, &data, frame).unwrap();
                 forward_kinematics(&model, &mut data, &qm).unwrap();
-                let pm = frame_placement(&model, &data, frame);
+                let pm = frame_placement(&model, &data, frame).unwrap();
                 let dp = (pp.translation - pm.translation) / (2.0 * eps);
                 // Angular velocity from Ṙ Rᵀ = [ω]×.
                 let w = (pp.rotation - pm.rotation) / (2.0 * eps) * pp.rotation.transpose();

@@ -1,16 +1,9 @@
 //! The built-in robots are what DESIGN.md specifies, and planar3 meets the TDE condition.
 
-use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tdectl_model::analysis::tde_spectral_radius;
 use tdectl_model::*;
-
-/// Spectral radius of I − M(q)⁻¹M̄ (Remark 23: TDE is stable when it is below 1).
-fn tde_spectral_radius(m: &DMatrix<f64>, m_bar: &[f64]) -> f64 {
-    let n = m.nrows();
-    let a = DMatrix::identity(n, n) - m.clone().try_inverse().unwrap() * DMatrix::from_diagonal(&DVector::from_column_slice(m_bar));
-    a.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
-}
 
 #[test]
 fn planar3_meets_the_tde_condition_over_workspace_and_payloads() {
@@ -27,12 +20,16 @@ fn planar3_meets_the_tde_condition_over_workspace_and_payloads() {
         let mut data = Data::new(&model);
         let mut worst = [0.0f64; 2];
         for _ in 0..2000 {
-            let q: Vec<f64> = model.joints().iter().map(|j| rng.gen_range(j.limits.lower..=j.limits.upper)).collect();
+            let q: Vec<f64> =
+                model.joints().iter().map(|j| rng.gen_range(j.limits.lower..=j.limits.upper)).collect();
             let m = crba(&model, &mut data, &q).unwrap().clone();
             worst[0] = worst[0].max(tde_spectral_radius(&m, &m_bar_from_g));
             worst[1] = worst[1].max(tde_spectral_radius(&m, &m_bar_ch4));
         }
-        eprintln!("payload {payload_kg} kg: max ρ(I − M⁻¹M̄) = {:.3} (ḡ = diag(14, 32, 80)), {:.3} (M̄ = 0.033 I)", worst[0], worst[1]);
+        eprintln!(
+            "payload {payload_kg} kg: max ρ(I − M⁻¹M̄) = {:.3} (ḡ = diag(14, 32, 80)), {:.3} (M̄ = 0.033 I)",
+            worst[0], worst[1]
+        );
         assert!(worst[0] < 1.0, "ḡ = diag(14, 32, 80), payload {payload_kg} kg: ρ = {}", worst[0]);
         assert!(worst[1] < 1.0, "M̄ = 0.033 I, payload {payload_kg} kg: ρ = {}", worst[1]);
     }
@@ -67,7 +64,7 @@ fn planar3_is_as_specified() {
     // Tool frame at the tip: 0.9 m out at q = 0.
     let mut data = Data::new(&model);
     forward_kinematics(&model, &mut data, &[0.0; 3]).unwrap();
-    let ee = frame_placement(&model, &data, model.frame_id("ee").unwrap());
+    let ee = frame_placement(&model, &data, model.frame_id("ee").unwrap()).unwrap();
     assert!((ee.translation - nalgebra::Vector3::new(0.9, 0.0, 0.0)).norm() < 1e-15);
 }
 
@@ -89,8 +86,12 @@ fn iiwa14_is_as_specified() {
     // Straight up at q = 0: TCP at 0.1575 + 0.2025 + 0.2045 + 0.2155 + 0.1845 + 0.2155 + 0.081 + 0.045.
     let mut data = Data::new(&model);
     forward_kinematics(&model, &mut data, &[0.0; 7]).unwrap();
-    let tcp = frame_placement(&model, &data, model.frame_id("tcp").unwrap());
-    assert!((tcp.translation - nalgebra::Vector3::new(0.0, 0.0, 1.306)).norm() < 1e-12, "{:?}", tcp.translation);
+    let tcp = frame_placement(&model, &data, model.frame_id("tcp").unwrap()).unwrap();
+    assert!(
+        (tcp.translation - nalgebra::Vector3::new(0.0, 0.0, 1.306)).norm() < 1e-12,
+        "{:?}",
+        tcp.translation
+    );
     // Joint 1 turns about the vertical: gravity never loads it.
     let q = [0.4, 0.9, -0.3, 1.1, 0.2, -0.7, 0.5];
     let g = gravity_torque(&model, &mut data, &q).unwrap();

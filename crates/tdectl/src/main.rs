@@ -1,1 +1,69 @@
-fn main() {}
+//! `tdectl`: the command-line bench. Thin over the library crates.
+//!
+//! Exit codes: 0 success, 2 bad input (the message names the field and value), 1 other failure.
+
+mod demo;
+mod inspect;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "tdectl", version, about = "Robust, constrained, model-free control of robot manipulators")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate a robot's kinematics and dynamics at one state and print them as JSON.
+    Inspect(inspect::Args),
+    /// The best demonstration available until `reproduce` lands: the built-in robots, their
+    /// TDE stability margins and the speed of the dynamics.
+    Demo(demo::Args),
+}
+
+/// An error for the user, with the exit code it maps to.
+pub struct CliError {
+    /// 2 for bad input, 1 otherwise.
+    pub code: u8,
+    /// The message (names the field and the value).
+    pub message: String,
+}
+
+impl CliError {
+    /// Bad input: exit code 2.
+    pub fn input(message: impl Into<String>) -> Self {
+        Self { code: 2, message: message.into() }
+    }
+}
+
+impl From<tdectl_model::ModelError> for CliError {
+    fn from(e: tdectl_model::ModelError) -> Self {
+        // Everything the model crate rejects is something the user gave it.
+        Self::input(e.to_string())
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Inspect(a) => inspect::run(&a),
+        Command::Demo(a) => demo::run(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", e.message);
+            ExitCode::from(e.code)
+        }
+    }
+}

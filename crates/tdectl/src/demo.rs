@@ -1,0 +1,195 @@
+//! `tdectl demo`: what the project can show before the reproduction lands — the built-in robots,
+//! the TDE stability margin ρ(I − M⁻¹M̄) of the dissertation's M̄ over each workspace, and the
+//! speed of the dynamics.
+
+use crate::CliError;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::{json, Value};
+use std::time::Instant;
+use tdectl_model::analysis::tde_spectral_radius;
+use tdectl_model::{aba, crba, frame_jacobian, rnea, robots, Data, Payload};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Random configurations per TDE check.
+    #[arg(long, default_value_t = 2000)]
+    samples: usize,
+    /// Seed of the random configurations.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+/// (label, M̄ diagonal) choices of the dissertation for each robot.
+fn m_bar_choices(robot: &str) -> Vec<(&'static str, Vec<f64>)> {
+    match robot {
+        "iiwa14" => vec![(
+            "Sec. 4.6: M̄ = diag(0.1, 0.21, 0.033, 0.042, 0.001, 0.001, 0.0003)",
+            vec![0.1, 0.21, 0.033, 0.042, 0.001, 0.001, 0.0003],
+        )],
+        _ => vec![
+            ("Ch. 2-3: ḡ = diag(14, 32, 80)", vec![1.0 / 14.0, 1.0 / 32.0, 1.0 / 80.0]),
+            ("Ch. 4: M̄ = 0.033 I", vec![0.033; 3]),
+        ],
+    }
+}
+
+fn payloads(robot: &str) -> &'static [f64] {
+    match robot {
+        "iiwa14" => &[0.0],
+        _ => &[0.0, 0.2, 0.5, 1.0], // Table 2.1
+    }
+}
+
+/// Mean wall time per call of `f`, ns (a demo figure; BENCHMARKS.md has the criterion numbers).
+fn time_ns(mut f: impl FnMut()) -> f64 {
+    for _ in 0..1000 {
+        f();
+    }
+    let n = 20_000;
+    let t = Instant::now();
+    for _ in 0..n {
+        f();
+    }
+    t.elapsed().as_nanos() as f64 / n as f64
+}
+
+fn robot_report(name: &str, args: &Args) -> Result<Value, CliError> {
+    let model = robots::load(name)?;
+    let tool = robots::tool_frame(name).expect("built-in robots have a tool frame");
+    let tool_id = model.frame_id(tool)?;
+    let joints: Vec<Value> = model
+        .joints()
+        .iter()
+        .map(|j| {
+            json!({
+                "name": j.name,
+                "position_limits_deg": [j.limits.lower.to_degrees(), j.limits.upper.to_degrees()],
+                "velocity_limit_deg_s": j.limits.velocity.to_degrees(),
+                "effort_limit": j.limits.effort,
+                "armature": j.armature,
+                "viscous_friction": j.damping,
+                "coulomb_friction": j.friction,
+            })
+        })
+        .collect();
+    let moving_mass: f64 = (0..model.nv()).map(|i| model.body_inertia(i).mass).sum();
+
+    let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+    let mut tde = Vec::new();
+    for (label, m_bar) in m_bar_choices(name) {
+        for &kg in payloads(name) {
+            let mut m = model.clone();
+            if kg > 0.0 {
+                m.attach_payload(tool_id, Payload::point_mass(kg)?)?;
+            }
+            let mut data = Data::new(&m);
+            let mut worst = 0.0f64;
+            let mut violated = 0usize;
+            for _ in 0..args.samples {
+                let q: Vec<f64> =
+                    m.joints().iter().map(|j| rng.gen_range(j.limits.lower..=j.limits.upper)).collect();
+                let rho = tde_spectral_radius(crba(&m, &mut data, &q)?, &m_bar);
+                worst = worst.max(rho);
+                violated += usize::from(rho >= 1.0);
+            }
+            tde.push(json!({
+                "m_bar": label,
+                "payload_kg": kg,
+                "max_spectral_radius": worst,
+                "fraction_violated": violated as f64 / args.samples as f64,
+                "stable": violated == 0,
+            }));
+        }
+    }
+
+    let mut data = Data::new(&model);
+    let n = model.nv();
+    let q: Vec<f64> = (0..n).map(|i| 0.3 + 0.1 * i as f64).collect();
+    let v: Vec<f64> = (0..n).map(|i| 0.5 - 0.1 * i as f64).collect();
+    let a = vec![0.5; n];
+    let timing = json!({
+        "rnea_ns": time_ns(|| { rnea(&model, &mut data, &q, &v, &a).unwrap(); }),
+        "crba_ns": time_ns(|| { crba(&model, &mut data, &q).unwrap(); }),
+        "aba_ns": time_ns(|| { aba(&model, &mut data, &q, &v, &a).unwrap(); }),
+        "frame_jacobian_ns": time_ns(|| { frame_jacobian(&model, &mut data, &q, tool_id).unwrap(); }),
+    });
+    Ok(json!({
+        "robot": name,
+        "dof": n,
+        "tool_frame": tool,
+        "moving_mass_kg": moving_mass,
+        "joints": joints,
+        "tde_condition": tde,
+        "timing": timing,
+    }))
+}
+
+pub fn run(args: &Args) -> Result<(), CliError> {
+    if args.samples == 0 {
+        return Err(CliError::input("--samples 0: need at least one configuration"));
+    }
+    let reports = robots::BUILTIN.iter().map(|r| robot_report(r, args)).collect::<Result<Vec<_>, _>>()?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&json!({ "robots": reports })).expect("finite"));
+        return Ok(());
+    }
+    println!("tdectl demo — the reproduction of the dissertation (`tdectl reproduce`) is not built yet;");
+    println!("this shows the robot models it will run on.\n");
+    for r in &reports {
+        println!(
+            "== {} ({} DoF, tool frame '{}', moving mass {:.2} kg)",
+            r["robot"].as_str().unwrap(),
+            r["dof"],
+            r["tool_frame"].as_str().unwrap(),
+            r["moving_mass_kg"].as_f64().unwrap()
+        );
+        println!(
+            "   {:<8} {:>18} {:>10} {:>8} {:>9} {:>7} {:>7}",
+            "joint", "position (deg)", "vel (°/s)", "effort", "armature", "visc", "coul"
+        );
+        for j in r["joints"].as_array().unwrap() {
+            let p = &j["position_limits_deg"];
+            println!(
+                "   {:<8} {:>8.1} … {:>7.1} {:>10.1} {:>8.1} {:>9.3} {:>7.2} {:>7.2}",
+                j["name"].as_str().unwrap(),
+                p[0].as_f64().unwrap(),
+                p[1].as_f64().unwrap(),
+                j["velocity_limit_deg_s"].as_f64().unwrap(),
+                j["effort_limit"].as_f64().unwrap(),
+                j["armature"].as_f64().unwrap(),
+                j["viscous_friction"].as_f64().unwrap(),
+                j["coulomb_friction"].as_f64().unwrap()
+            );
+        }
+        println!(
+            "   TDE condition, max ρ(I − M(q)⁻¹M̄) over {} random configurations (< 1 needed):",
+            args.samples
+        );
+        for t in r["tde_condition"].as_array().unwrap() {
+            let verdict = if t["stable"].as_bool().unwrap() {
+                "ok".to_string()
+            } else {
+                format!("VIOLATED in {:.1}% of them", 100.0 * t["fraction_violated"].as_f64().unwrap())
+            };
+            println!(
+                "     {:<70} payload {:.1} kg: {:.3} {verdict}",
+                t["m_bar"].as_str().unwrap(),
+                t["payload_kg"].as_f64().unwrap(),
+                t["max_spectral_radius"].as_f64().unwrap(),
+            );
+        }
+        let tm = &r["timing"];
+        println!(
+            "   dynamics per call: RNEA {:.0} ns, CRBA {:.0} ns, ABA {:.0} ns, frame Jacobian {:.0} ns\n",
+            tm["rnea_ns"].as_f64().unwrap(),
+            tm["crba_ns"].as_f64().unwrap(),
+            tm["aba_ns"].as_f64().unwrap(),
+            tm["frame_jacobian_ns"].as_f64().unwrap()
+        );
+    }
+    Ok(())
+}
