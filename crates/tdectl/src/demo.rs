@@ -44,15 +44,17 @@ fn payloads(robot: &str) -> &'static [f64] {
     }
 }
 
-/// Mean wall time per call of `f`, ns (a demo figure; BENCHMARKS.md has the criterion numbers).
+/// Mean wall time per call of `f` over about 20 ms, ns (a demo figure; BENCHMARKS.md has the
+/// criterion numbers).
 fn time_ns(mut f: impl FnMut()) -> f64 {
-    for _ in 0..1000 {
-        f();
-    }
-    let n = 20_000;
+    f();
     let t = Instant::now();
-    for _ in 0..n {
-        f();
+    let mut n = 0u64;
+    while t.elapsed().as_millis() < 20 {
+        for _ in 0..100 {
+            f();
+        }
+        n += 100;
     }
     t.elapsed().as_nanos() as f64 / n as f64
 }

@@ -22,7 +22,7 @@ pub struct Args {
     #[arg(long)]
     state: PathBuf,
     /// Attach a point mass (kg) at the frame's origin before evaluating.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     payload_mass: Option<f64>,
 }
 

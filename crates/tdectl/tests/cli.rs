@@ -1,0 +1,136 @@
+//! The `tdectl` binary: `inspect` agrees with the Pinocchio fixtures; bad input exits with 2 and
+//! a message naming the field and value, with nothing on stdout.
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn tdectl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tdectl")).args(args).output().expect("run tdectl")
+}
+
+fn tmp_file(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tdectl-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn numbers(v: &Value) -> Vec<f64> {
+    match v {
+        Value::Number(n) => vec![n.as_f64().unwrap()],
+        Value::Array(a) => a.iter().flat_map(numbers).collect(),
+        Value::Object(o) => o.values().flat_map(numbers).collect(),
+        _ => vec![],
+    }
+}
+
+fn assert_close(name: &str, got: &Value, want: &Value) {
+    let (g, w) = (numbers(got), numbers(want));
+    assert_eq!(g.len(), w.len(), "{name}: shape");
+    let scale = w.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    let err = g.iter().zip(&w).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale;
+    assert!(err <= 1e-9, "{name}: relative error {err:e}");
+}
+
+fn inspect_matches_fixture(fixture: &str, robot: &str, payload: Option<&str>) {
+    let fx: Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join("crates/model/tests/fixtures").join(fixture)).unwrap())
+            .unwrap();
+    let frame = fx["frame"].as_str().unwrap();
+    for (k, case) in fx["cases"].as_array().unwrap().iter().enumerate().step_by(13) {
+        let state = serde_json::json!({"q": case["q"], "v": case["v"], "a": case["a"], "tau": case["tau_in"]});
+        let path = tmp_file(&format!("{fixture}-{k}.json"), &state.to_string());
+        let mut args = vec!["inspect", "--robot", robot, "--frame", frame, "--state", path.to_str().unwrap()];
+        if let Some(m) = payload {
+            args.extend(["--payload-mass", m]);
+        }
+        let out = tdectl(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let got: Value = serde_json::from_slice(&out.stdout).unwrap();
+        for key in ["tau", "M", "h", "g", "C", "qdd", "pose", "jacobian", "jdot_qdot"] {
+            let want = if key == "tau" { &case["tau"] } else { &case[key] };
+            assert_close(&format!("{fixture} case {k} {key}"), &got[key], want);
+        }
+    }
+}
+
+#[test]
+fn inspect_builtin_robot_matches_pinocchio() {
+    inspect_matches_fixture("iiwa14.json", "iiwa14", None);
+}
+
+#[test]
+fn inspect_urdf_path_with_branches_matches_pinocchio() {
+    let urdf = root().join("crates/model/tests/data/tree.urdf");
+    inspect_matches_fixture("tree.json", urdf.to_str().unwrap(), None);
+}
+
+#[test]
+fn inspect_with_payload_matches_pinocchio() {
+    inspect_matches_fixture("planar3_payload.json", "planar3", Some("1.0"));
+}
+
+fn assert_bad_input(args: &[&str], must_mention: &[&str]) {
+    let out = tdectl(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "args {args:?}: stderr {err}");
+    assert!(out.stdout.is_empty(), "args {args:?}: wrote to stdout");
+    assert!(!err.contains("panicked"), "args {args:?}: {err}");
+    for m in must_mention {
+        assert!(err.contains(m), "args {args:?}: '{m}' not in: {err}");
+    }
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_field_and_value() {
+    let good = tmp_file("good.json", r#"{"q": [0.1, 0.2, 0.3]}"#);
+    let good = good.to_str().unwrap();
+    assert!(tdectl(&["inspect", "--robot", "planar3", "--state", good]).status.success());
+
+    assert_bad_input(&["inspect", "--robot", "no_such_robot", "--state", good], &["no_such_robot", "planar3"]);
+    assert_bad_input(&["inspect", "--robot", "/nonexistent/arm.urdf", "--state", good], &["/nonexistent/arm.urdf"]);
+    assert_bad_input(&["inspect", "--robot", "planar3", "--frame", "hand", "--state", good], &["hand", "ee"]);
+    assert_bad_input(&["inspect", "--robot", "planar3", "--state", "/nonexistent/s.json"], &["/nonexistent/s.json"]);
+    let short = tmp_file("short.json", r#"{"q": [0.1, 0.2]}"#);
+    assert_bad_input(&["inspect", "--robot", "planar3", "--state", short.to_str().unwrap()], &["q", "2", "3"]);
+    let vlong = tmp_file("vlong.json", r#"{"q": [0.1, 0.2, 0.3], "v": [1, 2, 3, 4]}"#);
+    assert_bad_input(&["inspect", "--robot", "planar3", "--state", vlong.to_str().unwrap()], &["v", "4"]);
+    let huge = tmp_file("huge.json", r#"{"q": [0.1, 1e999, 0.3]}"#);
+    assert_bad_input(&["inspect", "--robot", "planar3", "--state", huge.to_str().unwrap()], &["huge.json"]);
+    let unknown = tmp_file("unknown.json", r#"{"q": [0.1, 0.2, 0.3], "qd": [0, 0, 0]}"#);
+    assert_bad_input(&["inspect", "--robot", "planar3", "--state", unknown.to_str().unwrap()], &["qd"]);
+    let malformed = tmp_file("malformed.json", r#"{"q": [0.1, 0.2, "#);
+    assert_bad_input(&["inspect", "--robot", "planar3", "--state", malformed.to_str().unwrap()], &["malformed.json"]);
+    assert_bad_input(&["inspect", "--robot", "planar3", "--state", good, "--payload-mass", "-1"], &["-1", "mass"]);
+    assert_bad_input(&["inspect", "--robot", "planar3", "--state", good, "--payload-mass", "abc"], &["abc"]);
+    let bad_urdf = tmp_file(
+        "bad.urdf",
+        r#"<robot name="r"><link name="a"/><link name="b"><inertial><mass value="-2"/>
+        <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+        <joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint></robot>"#,
+    );
+    assert_bad_input(&["inspect", "--robot", bad_urdf.to_str().unwrap(), "--frame", "b", "--state", good], &["'b'", "-2"]);
+    let tree = root().join("crates/model/tests/data/tree.urdf");
+    let tree_state = tmp_file("tree.json", r#"{"q": [0, 0, 0, 0, 0, 0, 0]}"#);
+    assert_bad_input(&["inspect", "--robot", tree.to_str().unwrap(), "--state", tree_state.to_str().unwrap()], &["--frame"]);
+    assert_bad_input(&["inspect", "--robot", "planar3"], &["--state"]);
+    assert_bad_input(&["demo", "--samples", "0"], &["--samples"]);
+}
+
+#[test]
+fn demo_json_reports_every_builtin_robot() {
+    let out = tdectl(&["demo", "--json", "--samples", "50"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let robots: Vec<&str> = v["robots"].as_array().unwrap().iter().map(|r| r["robot"].as_str().unwrap()).collect();
+    assert_eq!(robots, ["planar3", "planar3_vertical", "iiwa14"]);
+    let planar = &v["robots"][0];
+    assert_eq!(planar["dof"], 3);
+    assert!(planar["tde_condition"].as_array().unwrap().iter().all(|t| t["stable"] == true));
+}
