@@ -184,21 +184,13 @@ impl<'a, 'i> Ctx<'a, 'i> {
         if mass < 0.0 || (mass == 0.0 && !all_zero) {
             return Err(self.err(
                 mass_node,
-                format!("link '{link}' <mass value=\"{mass}\">"),
+                format!("link '{link}' {}", written(mass_node)),
                 "mass must be positive (a massless link has mass 0 and zero inertia, or no <inertial>)",
             ));
         }
         if !all_zero {
-            check_inertia(&inertia).map_err(|reason| {
-                self.err(
-                    inode,
-                    format!(
-                        "link '{link}' <inertia ixx=\"{}\" ixy=\"{}\" ixz=\"{}\" iyy=\"{}\" iyz=\"{}\" izz=\"{}\">",
-                        c[0], c[1], c[2], c[3], c[4], c[5]
-                    ),
-                    reason,
-                )
-            })?;
+            check_inertia(&inertia)
+                .map_err(|reason| self.err(inode, format!("link '{link}' {}", written(inode)), reason))?;
         }
         Ok(UrdfInertial { origin, mass, inertia })
     }
@@ -249,7 +241,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 if kind != UrdfJointKind::Fixed && n < 1e-12 {
                     return Err(self.err(
                         a,
-                        format!("{what} <axis xyz=\"{} {} {}\">", xyz[0], xyz[1], xyz[2]),
+                        format!("{what} {}", written(a)),
                         "the axis must be a non-zero vector",
                     ));
                 }
@@ -271,7 +263,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
                     if limits.lower > limits.upper {
                         return Err(self.err(
                             l,
-                            format!("{lw} lower=\"{}\" upper=\"{}\"", limits.lower, limits.upper),
+                            format!("{what} {}", written(l)),
                             "lower limit is above the upper limit",
                         ));
                     }
@@ -282,7 +274,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
                         if v < 0.0 {
                             return Err(self.err(
                                 l,
-                                format!("{lw} {attr}=\"{v}\""),
+                                format!("{what} {}", written(l)),
                                 "a velocity or effort limit cannot be negative",
                             ));
                         }
@@ -309,7 +301,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
             if damping < 0.0 || friction < 0.0 {
                 return Err(self.err(
                     d,
-                    format!("{dw} damping=\"{damping}\" friction=\"{friction}\""),
+                    format!("{what} {}", written(d)),
                     "damping and friction cannot be negative",
                 ));
             }
@@ -344,7 +336,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
                         if v < 0.0 {
                             return Err(self.err(
                                 e,
-                                format!("{what} <rotor_inertia value=\"{v}\">"),
+                                format!("{what} {}", written(e)),
                                 "rotor inertia cannot be negative",
                             ));
                         }
@@ -371,6 +363,12 @@ impl<'a, 'i> Ctx<'a, 'i> {
         }
         Ok(())
     }
+}
+
+/// An element as written, e.g. `<mass value="1e300">` — the user's text, not a reformatted number.
+fn written(node: Node) -> String {
+    let attrs: String = node.attributes().map(|a| format!(" {}=\"{}\"", a.name(), a.value())).collect();
+    format!("<{}{attrs}>", node.tag_name().name())
 }
 
 fn child<'a, 'i>(node: Node<'a, 'i>, tag: &str) -> Option<Node<'a, 'i>> {

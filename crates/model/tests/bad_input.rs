@@ -284,6 +284,8 @@ fn non_positive_mass() {
     urdf_err(&with(LINK2_MASS, r#"<mass value="-1"/>"#), &["link2", "-1", "positive"]);
     // Zero mass with non-zero rotational inertia.
     urdf_err(&with(LINK2_MASS, r#"<mass value="0"/>"#), &["link2", "mass value=\"0\"", "positive"]);
+    // The value is quoted as written, not re-printed as 300 digits.
+    urdf_err(&with(LINK2_MASS, r#"<mass value="-1e300"/>"#), &["link2", "value=\"-1e300\"", "positive"]);
 }
 
 #[test]

@@ -39,12 +39,14 @@ fn assert_close(name: &str, got: &Value, want: &Value) {
 }
 
 fn inspect_matches_fixture(fixture: &str, robot: &str, payload: Option<&str>) {
-    let fx: Value =
-        serde_json::from_str(&std::fs::read_to_string(root().join("crates/model/tests/fixtures").join(fixture)).unwrap())
-            .unwrap();
+    let fx: Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("crates/model/tests/fixtures").join(fixture)).unwrap(),
+    )
+    .unwrap();
     let frame = fx["frame"].as_str().unwrap();
     for (k, case) in fx["cases"].as_array().unwrap().iter().enumerate().step_by(13) {
-        let state = serde_json::json!({"q": case["q"], "v": case["v"], "a": case["a"], "tau": case["tau_in"]});
+        let state =
+            serde_json::json!({"q": case["q"], "v": case["v"], "a": case["a"], "tau": case["tau_in"]});
         let path = tmp_file(&format!("{fixture}-{k}.json"), &state.to_string());
         let mut args = vec!["inspect", "--robot", robot, "--frame", frame, "--state", path.to_str().unwrap()];
         if let Some(m) = payload {
@@ -93,12 +95,24 @@ fn bad_input_exits_2_naming_the_field_and_value() {
     let good = good.to_str().unwrap();
     assert!(tdectl(&["inspect", "--robot", "planar3", "--state", good]).status.success());
 
-    assert_bad_input(&["inspect", "--robot", "no_such_robot", "--state", good], &["no_such_robot", "planar3"]);
-    assert_bad_input(&["inspect", "--robot", "/nonexistent/arm.urdf", "--state", good], &["/nonexistent/arm.urdf"]);
+    assert_bad_input(
+        &["inspect", "--robot", "no_such_robot", "--state", good],
+        &["no_such_robot", "planar3"],
+    );
+    assert_bad_input(
+        &["inspect", "--robot", "/nonexistent/arm.urdf", "--state", good],
+        &["/nonexistent/arm.urdf"],
+    );
     assert_bad_input(&["inspect", "--robot", "planar3", "--frame", "hand", "--state", good], &["hand", "ee"]);
-    assert_bad_input(&["inspect", "--robot", "planar3", "--state", "/nonexistent/s.json"], &["/nonexistent/s.json"]);
+    assert_bad_input(
+        &["inspect", "--robot", "planar3", "--state", "/nonexistent/s.json"],
+        &["/nonexistent/s.json"],
+    );
     let short = tmp_file("short.json", r#"{"q": [0.1, 0.2]}"#);
-    assert_bad_input(&["inspect", "--robot", "planar3", "--state", short.to_str().unwrap()], &["q", "2", "3"]);
+    assert_bad_input(
+        &["inspect", "--robot", "planar3", "--state", short.to_str().unwrap()],
+        &["q", "2", "3"],
+    );
     let vlong = tmp_file("vlong.json", r#"{"q": [0.1, 0.2, 0.3], "v": [1, 2, 3, 4]}"#);
     assert_bad_input(&["inspect", "--robot", "planar3", "--state", vlong.to_str().unwrap()], &["v", "4"]);
     let huge = tmp_file("huge.json", r#"{"q": [0.1, 1e999, 0.3]}"#);
@@ -106,8 +120,14 @@ fn bad_input_exits_2_naming_the_field_and_value() {
     let unknown = tmp_file("unknown.json", r#"{"q": [0.1, 0.2, 0.3], "qd": [0, 0, 0]}"#);
     assert_bad_input(&["inspect", "--robot", "planar3", "--state", unknown.to_str().unwrap()], &["qd"]);
     let malformed = tmp_file("malformed.json", r#"{"q": [0.1, 0.2, "#);
-    assert_bad_input(&["inspect", "--robot", "planar3", "--state", malformed.to_str().unwrap()], &["malformed.json"]);
-    assert_bad_input(&["inspect", "--robot", "planar3", "--state", good, "--payload-mass", "-1"], &["-1", "mass"]);
+    assert_bad_input(
+        &["inspect", "--robot", "planar3", "--state", malformed.to_str().unwrap()],
+        &["malformed.json"],
+    );
+    assert_bad_input(
+        &["inspect", "--robot", "planar3", "--state", good, "--payload-mass", "-1"],
+        &["-1", "mass"],
+    );
     assert_bad_input(&["inspect", "--robot", "planar3", "--state", good, "--payload-mass", "abc"], &["abc"]);
     let bad_urdf = tmp_file(
         "bad.urdf",
@@ -115,10 +135,16 @@ fn bad_input_exits_2_naming_the_field_and_value() {
         <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
         <joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint></robot>"#,
     );
-    assert_bad_input(&["inspect", "--robot", bad_urdf.to_str().unwrap(), "--frame", "b", "--state", good], &["'b'", "-2"]);
+    assert_bad_input(
+        &["inspect", "--robot", bad_urdf.to_str().unwrap(), "--frame", "b", "--state", good],
+        &["'b'", "-2"],
+    );
     let tree = root().join("crates/model/tests/data/tree.urdf");
     let tree_state = tmp_file("tree.json", r#"{"q": [0, 0, 0, 0, 0, 0, 0]}"#);
-    assert_bad_input(&["inspect", "--robot", tree.to_str().unwrap(), "--state", tree_state.to_str().unwrap()], &["--frame"]);
+    assert_bad_input(
+        &["inspect", "--robot", tree.to_str().unwrap(), "--state", tree_state.to_str().unwrap()],
+        &["--frame"],
+    );
     assert_bad_input(&["inspect", "--robot", "planar3"], &["--state"]);
     assert_bad_input(&["demo", "--samples", "0"], &["--samples"]);
 }
@@ -128,7 +154,8 @@ fn demo_json_reports_every_builtin_robot() {
     let out = tdectl(&["demo", "--json", "--samples", "50"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let robots: Vec<&str> = v["robots"].as_array().unwrap().iter().map(|r| r["robot"].as_str().unwrap()).collect();
+    let robots: Vec<&str> =
+        v["robots"].as_array().unwrap().iter().map(|r| r["robot"].as_str().unwrap()).collect();
     assert_eq!(robots, ["planar3", "planar3_vertical", "iiwa14"]);
     let planar = &v["robots"][0];
     assert_eq!(planar["dof"], 3);
