@@ -1,3 +1,13 @@
-//! `tdectl-sim`: the simulated plant, sensors, references and the closed loop (issue 3).
+//! `tdectl-sim`: the simulated robot the controllers run on.
 //!
-//! Not implemented yet; the crate exists so that the workspace layout of DESIGN.md is in place.
+//! Done: the [`Plant`] — true rigid-body dynamics plus joint friction, actuator saturation and a
+//! zero-order hold with RK4 sub-steps. Still to come (issue 3): disturbances, payload schedules,
+//! sensors (quantization, finite differences), references and the closed loop.
+
+#![warn(missing_docs)]
+
+mod error;
+mod plant;
+
+pub use error::{SimError, SimResult};
+pub use plant::{Friction, Plant, PlantSettings};
