@@ -109,8 +109,9 @@ pub(crate) fn check_data(model: &crate::Model, data: &crate::Data) -> Result<()>
     Ok(())
 }
 
-/// Check that `x` has `n` finite entries.
-pub(crate) fn check_vector(field: &'static str, x: &[f64], n: usize) -> Result<()> {
+/// Check that an input vector named `field` has `n` finite entries: the validation every
+/// algorithm here applies, exported so that crates built on this one report bad input alike.
+pub fn check_vector(field: &'static str, x: &[f64], n: usize) -> Result<()> {
     if x.len() != n {
         return Err(ModelError::Dimension { field, expected: n, found: x.len() });
     }

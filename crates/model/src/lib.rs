@@ -34,6 +34,6 @@ pub use data::Data;
 pub use dynamics::{
     aba, coriolis_matrix, crba, gravity_torque, kinetic_energy, nonlinear_effects, potential_energy, rnea,
 };
-pub use error::{ModelError, Result};
+pub use error::{check_vector, ModelError, Result};
 pub use kinematics::{forward_kinematics, frame_jacobian, frame_jdot_qdot, frame_placement};
 pub use model::{Frame, FrameId, Joint, JointKind, JointLimits, Model, Payload, PayloadId};

@@ -2,9 +2,9 @@
 //! saturation, driven by a torque held constant over each sampling period (zero-order hold) and
 //! integrated with classical RK4 at a fixed number of sub-steps.
 
-use crate::error::{check_vector, SimError, SimResult};
+use crate::error::{SimError, SimResult};
 use nalgebra::DVector;
-use tdectl_model::{aba, kinetic_energy, potential_energy, Data, Model};
+use tdectl_model::{aba, check_vector, kinetic_energy, potential_energy, Data, Model};
 
 /// Joint friction, unknown to every controller:
 /// τ_f(q̇) = viscous·q̇ + (coulomb + stribeck·exp(−(q̇/v_s)²))·tanh(q̇/v_c).

@@ -1,26 +1,12 @@
 //! The plant: energy conservation, an analytic single-joint case, saturation, bad input, and no
 //! allocation in a step.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use tdectl_model::{robots, Model};
+use tdectl_model::{robots, Model, ModelError};
 use tdectl_sim::{Friction, Plant, PlantSettings, SimError};
+use tdectl_testkit::{allocations_in, CountingAllocator};
 
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn frictionless(model: &Model) -> PlantSettings {
     PlantSettings { friction: Friction::none(model.nv()), ..PlantSettings::for_model(model) }
@@ -128,10 +114,13 @@ fn bad_input_is_an_error_naming_the_field() {
     f.coulomb_velocity = 0.0;
     assert!(Plant::new(model.clone(), PlantSettings { friction: f, ..ok.clone() }, &[0.0; 3]).is_err());
     let e = Plant::new(model.clone(), ok.clone(), &[0.0; 2]).unwrap_err();
-    assert!(matches!(e, SimError::Dimension { field: "q0", expected: 3, found: 2 }), "{e:?}");
+    assert!(
+        matches!(e, SimError::Model(ModelError::Dimension { field: "q0", expected: 3, found: 2 })),
+        "{e:?}"
+    );
     let mut plant = Plant::new(model, ok, &[0.0; 3]).unwrap();
     let e = plant.step(&[0.0, f64::NAN, 0.0], 1e-3).unwrap_err();
-    assert!(matches!(e, SimError::NonFinite { field: "tau", index: 1, .. }), "{e:?}");
+    assert!(matches!(e, SimError::Model(ModelError::NonFinite { field: "tau", index: 1, .. })), "{e:?}");
     for dt in [0.0, -1e-3, f64::INFINITY] {
         let e = plant.step(&[0.0; 3], dt).unwrap_err();
         assert!(e.to_string().contains("dt"), "{e}");
@@ -149,10 +138,11 @@ fn a_step_does_not_allocate() {
         let mut plant = Plant::new(model, settings, &vec![0.1; n]).unwrap();
         let tau = vec![0.5; n];
         plant.step(&tau, 1e-3).unwrap();
-        let before = ALLOCS.with(Cell::get);
-        for _ in 0..100 {
-            plant.step(&tau, 1e-3).unwrap();
-        }
-        assert_eq!(ALLOCS.with(Cell::get) - before, 0, "{name}: allocation in Plant::step");
+        let count = allocations_in(|| {
+            for _ in 0..100 {
+                plant.step(&tau, 1e-3).unwrap();
+            }
+        });
+        assert_eq!(count, 0, "{name}: allocation in Plant::step");
     }
 }
