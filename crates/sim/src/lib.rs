@@ -8,6 +8,7 @@
 
 mod error;
 mod plant;
+pub mod reference;
 
 pub use error::{SimError, SimResult};
 pub use plant::{Friction, Plant, PlantSettings};
