@@ -26,6 +26,38 @@ pub fn axis_angle(axis: &Vec3, angle: f64) -> Mat3 {
     Mat3::identity() + k * s + k * k * (1.0 - c)
 }
 
+/// Exponential map: the rotation by the rotation vector `w` (axis · angle).
+pub fn rotation_exp(w: &Vec3) -> Mat3 {
+    let angle = w.norm();
+    if angle < 1e-12 {
+        return Mat3::identity() + skew(w);
+    }
+    axis_angle(&(w / angle), angle)
+}
+
+/// Logarithm map: the rotation vector (axis · angle, angle in [0, π]) of a rotation matrix.
+pub fn rotation_log(r: &Mat3) -> Vec3 {
+    let cos = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+    let angle = cos.acos();
+    let vee = Vec3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]);
+    if angle < 1e-6 {
+        // sin θ ≈ θ: w ≈ vee/2 (first order, exact to O(θ³)).
+        return vee * 0.5;
+    }
+    if std::f64::consts::PI - angle > 1e-6 {
+        return vee * (angle / (2.0 * angle.sin()));
+    }
+    // Near π the antisymmetric part vanishes: take the axis from R + I = 2aaᵀ (largest column).
+    let b = (r + Mat3::identity()) * 0.5;
+    let k = (0..3).max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)])).unwrap_or(0);
+    let mut axis = b.column(k).into_owned() / b[(k, k)].max(1e-300).sqrt();
+    // Fix the sign with the (small) antisymmetric part when it is informative.
+    if axis.dot(&vee) < 0.0 {
+        axis = -axis;
+    }
+    axis.normalize() * angle
+}
+
 /// A rigid placement `(R, p)` of a child frame in a parent frame: `x_parent = R x_child + p`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placement {
@@ -402,6 +434,24 @@ mod tests {
     fn inertia() -> Inertia {
         let ic = Mat3::new(0.03, 0.001, -0.002, 0.001, 0.02, 0.003, -0.002, 0.003, 0.04);
         Inertia::from_com(2.5, Vec3::new(0.1, -0.05, 0.2), ic)
+    }
+
+    #[test]
+    fn rotation_log_inverts_exp() {
+        for w in [
+            Vec3::new(0.3, -0.2, 0.9),
+            Vec3::new(1e-9, 0.0, -2e-9),
+            Vec3::zeros(),
+            Vec3::new(0.0, 0.0, std::f64::consts::PI - 1e-9),
+            Vec3::new(1.0, 2.0, -0.5).normalize() * (std::f64::consts::PI - 1e-4),
+            Vec3::new(1.0, 2.0, -0.5).normalize() * 3.0,
+        ] {
+            let back = rotation_log(&rotation_exp(&w));
+            assert!((back - w).norm() < 1e-7, "{w:?} -> {back:?}");
+        }
+        // Exactly π about x: either sign is the same rotation.
+        let r = rotation_exp(&Vec3::new(std::f64::consts::PI, 0.0, 0.0));
+        assert!((rotation_exp(&rotation_log(&r)) - r).norm() < 1e-12);
     }
 
     #[test]

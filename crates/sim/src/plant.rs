@@ -112,6 +112,8 @@ pub struct Plant {
     v: DVector<f64>,
     /// Torque acting on the joints this period: the command after saturation.
     tau: DVector<f64>,
+    /// External joint torque (disturbances), held until changed.
+    external: DVector<f64>,
     // RK4 workspace.
     stage_q: DVector<f64>,
     stage_v: DVector<f64>,
@@ -142,6 +144,7 @@ impl Plant {
             q: DVector::from_column_slice(q0),
             v: z.clone(),
             tau: z.clone(),
+            external: z.clone(),
             stage_q: z.clone(),
             stage_v: z.clone(),
             kq: [z.clone(), z.clone(), z.clone(), z.clone()],
@@ -157,6 +160,14 @@ impl Plant {
         check_vector("v", v, n)?;
         self.q.copy_from_slice(q);
         self.v.copy_from_slice(v);
+        Ok(())
+    }
+
+    /// External joint torque (disturbance) acting from the next step on, added after the
+    /// actuators' saturation.
+    pub fn set_external_torque(&mut self, tau: &[f64]) -> SimResult<()> {
+        check_vector("external_torque", tau, self.model.nv())?;
+        self.external.copy_from_slice(tau);
         Ok(())
     }
 
@@ -202,7 +213,7 @@ impl Plant {
             }
             self.kq[k].copy_from(&self.stage_v);
             for i in 0..self.q.len() {
-                self.net[i] = self.tau[i] - self.settings.friction.torque(i, self.stage_v[i]);
+                self.net[i] = self.tau[i] + self.external[i] - self.settings.friction.torque(i, self.stage_v[i]);
             }
             let a = aba(
                 &self.model,
