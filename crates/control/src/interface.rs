@@ -39,14 +39,23 @@ impl Measurement {
             ("measurement.tau_prev", &self.tau_prev),
         ] {
             if x.len() != n {
-                return Err(ControlError::Input { field, reason: format!("length {}, expected {n}", x.len()) });
+                return Err(ControlError::Input {
+                    field,
+                    reason: format!("length {}, expected {n}", x.len()),
+                });
             }
             if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-                return Err(ControlError::Input { field, reason: format!("entry {i} = {} is not finite", x[i]) });
+                return Err(ControlError::Input {
+                    field,
+                    reason: format!("entry {i} = {} is not finite", x[i]),
+                });
             }
         }
         if !self.time.is_finite() {
-            return Err(ControlError::Input { field: "measurement.time", reason: format!("{} is not finite", self.time) });
+            return Err(ControlError::Input {
+                field: "measurement.time",
+                reason: format!("{} is not finite", self.time),
+            });
         }
         Ok(())
     }

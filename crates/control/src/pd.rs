@@ -38,7 +38,11 @@ fn check_gains(field: &str, x: &[f64], n: usize, allow_zero: bool) -> ControlRes
             return Err(ControlError::Parameter {
                 field: format!("{field}[{i}]"),
                 value: format!("{v}"),
-                reason: if allow_zero { "must be finite and ≥ 0".into() } else { "must be finite and > 0".into() },
+                reason: if allow_zero {
+                    "must be finite and ≥ 0".into()
+                } else {
+                    "must be finite and > 0".into()
+                },
             });
         }
     }
@@ -97,7 +101,8 @@ mod tests {
     use crate::interface::JointTarget;
 
     fn pd() -> Pd {
-        Pd::new(PdConfig { kp: vec![10.0, 20.0], kd: vec![1.0, 0.0], torque_limit: vec![5.0, 5.0] }, 2).unwrap()
+        Pd::new(PdConfig { kp: vec![10.0, 20.0], kd: vec![1.0, 0.0], torque_limit: vec![5.0, 5.0] }, 2)
+            .unwrap()
     }
 
     #[test]
@@ -116,10 +121,13 @@ mod tests {
 
     #[test]
     fn bad_parameters_and_inputs() {
-        let e = Pd::new(PdConfig { kp: vec![10.0, -1.0], kd: vec![1.0, 1.0], torque_limit: vec![5.0, 5.0] }, 2)
-            .unwrap_err();
+        let e =
+            Pd::new(PdConfig { kp: vec![10.0, -1.0], kd: vec![1.0, 1.0], torque_limit: vec![5.0, 5.0] }, 2)
+                .unwrap_err();
         assert!(e.to_string().contains("kp[1]") && e.to_string().contains("-1"), "{e}");
-        assert!(Pd::new(PdConfig { kp: vec![1.0], kd: vec![1.0, 1.0], torque_limit: vec![5.0, 5.0] }, 2).is_err());
+        assert!(
+            Pd::new(PdConfig { kp: vec![1.0], kd: vec![1.0, 1.0], torque_limit: vec![5.0, 5.0] }, 2).is_err()
+        );
         let mut c = pd();
         let mut m = Measurement::zeros(2);
         m.v[1] = f64::NAN;

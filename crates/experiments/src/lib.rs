@@ -1,3 +1,22 @@
-//! `tdectl-experiments`: scenarios, runner, metrics, plots, reproduction (issues 3 and 8).
+//! `tdectl-experiments`: scenario files, the runner, metrics, logs and plots.
 //!
-//! Not implemented yet; the crate exists so that the workspace layout of DESIGN.md is in place.
+//! A scenario (TOML, docs/scenarios.md) names a robot, a plant, sensors, a reference and a
+//! controller; [`run_scenario`] builds them (every input error surfaces before any output),
+//! runs the closed loop and writes `summary.json`, `log.csv` and PNG plots atomically.
+//! To come (issue 8): the reproduction of every experiment of the dissertation.
+
+#![warn(missing_docs)]
+
+mod build;
+mod error;
+pub mod log;
+pub mod metrics;
+pub mod plot;
+mod runner;
+pub mod scenario;
+
+pub use error::{ExperimentError, ExperimentResult};
+pub use log::{write_atomically, LogError, RunLog};
+pub use plot::{plot_panels, plot_xy, Panel, PlotError, Series};
+pub use runner::{check_scenario, run_scenario, Costs, RunOptions, Summary, Violations};
+pub use scenario::{load_scenario, parse_scenario, LoadedScenario, Scenario};

@@ -35,27 +35,40 @@ pub fn rotation_exp(w: &Vec3) -> Mat3 {
     axis_angle(&(w / angle), angle)
 }
 
-/// Logarithm map: the rotation vector (axis · angle, angle in [0, π]) of a rotation matrix.
+/// Rotation vector (axis·angle, angle in [0, π]) of a rotation matrix: the log map SO(3) → so(3).
+/// The angle is taken with atan2 (accurate near 0 and π); near π the axis comes from the symmetric
+/// part, R + Rᵀ = 2 cos θ I + 2 (1 − cos θ) n nᵀ, with its sign from the antisymmetric part.
 pub fn rotation_log(r: &Mat3) -> Vec3 {
-    let cos = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
-    let angle = cos.acos();
+    // vee(R − Rᵀ) = 2 sin θ n, tr R − 1 = 2 cos θ.
     let vee = Vec3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]);
-    if angle < 1e-6 {
-        // sin θ ≈ θ: w ≈ vee/2 (first order, exact to O(θ³)).
-        return vee * 0.5;
+    let two_sin = vee.norm();
+    let two_cos = r.trace() - 1.0;
+    let angle = two_sin.atan2(two_cos);
+    if angle < 1e-4 {
+        // θ/(2 sin θ) = ½ (1 + θ²/6 + O(θ⁴)).
+        return vee * (0.5 + angle * angle / 12.0);
     }
-    if std::f64::consts::PI - angle > 1e-6 {
-        return vee * (angle / (2.0 * angle.sin()));
+    if angle < std::f64::consts::PI - 1e-4 {
+        return vee * (angle / two_sin);
     }
-    // Near π the antisymmetric part vanishes: take the axis from R + I = 2aaᵀ (largest column).
-    let b = (r + Mat3::identity()) * 0.5;
-    let k = (0..3).max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)])).unwrap_or(0);
-    let mut axis = b.column(k).into_owned() / b[(k, k)].max(1e-300).sqrt();
-    // Fix the sign with the (small) antisymmetric part when it is informative.
+    let c = 0.5 * two_cos;
+    let b = (r + r.transpose()) * 0.5 - Mat3::identity() * c; // (1 − c) n nᵀ
+    let k = if b[(0, 0)] >= b[(1, 1)] && b[(0, 0)] >= b[(2, 2)] {
+        0
+    } else if b[(1, 1)] >= b[(2, 2)] {
+        1
+    } else {
+        2
+    };
+    let mut axis: Vec3 = b.column(k).into_owned();
+    let norm = axis.norm();
+    if norm > 0.0 {
+        axis /= norm;
+    }
     if axis.dot(&vee) < 0.0 {
         axis = -axis;
     }
-    axis.normalize() * angle
+    axis * angle
 }
 
 /// A rigid placement `(R, p)` of a child frame in a parent frame: `x_parent = R x_child + p`.

@@ -132,7 +132,11 @@ impl ClosedLoop<'_> {
             ("velocity_factor", s.velocity_factor),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(SimError::Setting { field, value: format!("{v}"), reason: "must be positive and finite" });
+                return Err(SimError::Setting {
+                    field,
+                    value: format!("{v}"),
+                    reason: "must be positive and finite",
+                });
             }
         }
         if self.controller.nv() != self.plant.model().nv() {
@@ -207,14 +211,15 @@ impl ClosedLoop<'_> {
                 }
             }
             // Divergence checks on the true state.
-            for i in 0..n {
-                let (lo, hi, vmax) = limits[i];
+            for (i, &(lo, hi, vmax)) in limits.iter().enumerate() {
                 let (q, v) = (self.plant.q()[i], self.plant.v()[i]);
                 let m = self.settings.position_margin;
                 if q < lo - m || q > hi + m {
                     return Ok(LoopStatus::Diverged {
                         time: t,
-                        reason: format!("joint {i} at {q:.4} left its limits [{lo:.4}, {hi:.4}] by more than {m}"),
+                        reason: format!(
+                            "joint {i} at {q:.4} left its limits [{lo:.4}, {hi:.4}] by more than {m}"
+                        ),
                     });
                 }
                 if v.abs() > self.settings.velocity_factor * vmax {
@@ -251,7 +256,10 @@ impl ClosedLoop<'_> {
             match self.plant.step(&command, dt) {
                 Ok(()) => {}
                 Err(SimError::Diverged { time, joint }) => {
-                    return Ok(LoopStatus::Diverged { time, reason: format!("joint {joint} state is not finite") })
+                    return Ok(LoopStatus::Diverged {
+                        time,
+                        reason: format!("joint {joint} state is not finite"),
+                    })
                 }
                 Err(e) => return Err(e),
             }

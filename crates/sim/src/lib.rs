@@ -4,7 +4,7 @@
 //!   zero-order hold and RK4 sub-steps; external torques.
 //! - [`Sensors`]: quantized, optionally noisy encoders; q̇, q̈ by backward differences (Sec. 2.4.1).
 //! - [`Disturbances`]: step, impulse, sinusoid, band-limited noise.
-//! - [`reference`]: trajectories with analytic velocity and acceleration.
+//! - [`mod@reference`]: trajectories with analytic velocity and acceleration.
 //! - [`ClosedLoop`]: measure → controller step (timed) → saturate → plant, with payload events.
 
 #![warn(missing_docs)]

@@ -213,7 +213,8 @@ impl Plant {
             }
             self.kq[k].copy_from(&self.stage_v);
             for i in 0..self.q.len() {
-                self.net[i] = self.tau[i] + self.external[i] - self.settings.friction.torque(i, self.stage_v[i]);
+                self.net[i] =
+                    self.tau[i] + self.external[i] - self.settings.friction.torque(i, self.stage_v[i]);
             }
             let a = aba(
                 &self.model,

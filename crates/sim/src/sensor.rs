@@ -75,7 +75,9 @@ impl Sensors {
     pub fn new(settings: SensorSettings, n: usize) -> SimResult<Self> {
         check_vector("sensors.quantization", &settings.quantization, n)?;
         check_vector("sensors.noise_std", &settings.noise_std, n)?;
-        for (field, x) in [("sensors.quantization", &settings.quantization), ("sensors.noise_std", &settings.noise_std)] {
+        for (field, x) in
+            [("sensors.quantization", &settings.quantization), ("sensors.noise_std", &settings.noise_std)]
+        {
             if let Some(v) = x.iter().find(|v| **v < 0.0) {
                 return Err(SimError::Setting { field, value: format!("{v}"), reason: "must be ≥ 0" });
             }
@@ -107,12 +109,22 @@ impl Sensors {
 
     /// Sample the true positions `q_true` at `time` (period `dt`); `tau_prev` is the torque
     /// applied during the period that just ended. No allocation.
-    pub fn measure(&mut self, time: f64, q_true: &[f64], tau_prev: &[f64], dt: f64) -> SimResult<&Measurement> {
+    pub fn measure(
+        &mut self,
+        time: f64,
+        q_true: &[f64],
+        tau_prev: &[f64],
+        dt: f64,
+    ) -> SimResult<&Measurement> {
         let n = self.q1.len();
         check_vector("q", q_true, n)?;
         check_vector("tau_prev", tau_prev, n)?;
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(SimError::Setting { field: "dt", value: format!("{dt}"), reason: "must be positive and finite" });
+            return Err(SimError::Setting {
+                field: "dt",
+                value: format!("{dt}"),
+                reason: "must be positive and finite",
+            });
         }
         let m = &mut self.meas;
         m.time = time;

@@ -94,7 +94,8 @@ fn sensor_and_disturbance_settings_are_checked() {
     assert!(Sensors::new(SensorSettings::ideal(2), 3).is_err());
     let bad = Disturbance { joint: 5, kind: DisturbanceKind::Step { start: 0.0, magnitude: 1.0 } };
     assert!(Disturbances::new(vec![bad], 3).unwrap_err().to_string().contains("disturbance.joint"));
-    let bad = Disturbance { joint: 0, kind: DisturbanceKind::Impulse { start: 0.0, magnitude: 1.0, width: 0.0 } };
+    let bad =
+        Disturbance { joint: 0, kind: DisturbanceKind::Impulse { start: 0.0, magnitude: 1.0, width: 0.0 } };
     assert!(Disturbances::new(vec![bad], 3).unwrap_err().to_string().contains("width"));
 }
 
@@ -170,7 +171,9 @@ fn planar_loop<'a>(controller: Box<dyn Controller + 'a>, target: Vec<f64>, durat
 }
 
 fn pd() -> Box<dyn Controller> {
-    Box::new(Pd::new(PdConfig { kp: vec![60.0; 3], kd: vec![6.0; 3], torque_limit: vec![10.0; 3] }, 3).unwrap())
+    Box::new(
+        Pd::new(PdConfig { kp: vec![60.0; 3], kd: vec![6.0; 3], torque_limit: vec![10.0; 3] }, 3).unwrap(),
+    )
 }
 
 #[test]
@@ -208,7 +211,10 @@ fn a_payload_event_changes_the_plant_mid_run() {
     };
     let model = robots::load("planar3").unwrap();
     let ee = model.frame_id("ee").unwrap();
-    let attach = PayloadEvent { time: 0.5, action: PayloadAction::Attach { frame: ee, payload: Payload::point_mass(1.0).unwrap() } };
+    let attach = PayloadEvent {
+        time: 0.5,
+        action: PayloadAction::Attach { frame: ee, payload: Payload::point_mass(1.0).unwrap() },
+    };
     let drop = PayloadEvent { time: 1.0, action: PayloadAction::Drop { event: 0 } };
     let none = run(vec![]);
     let loaded = run(vec![attach.clone(), drop]);
@@ -251,7 +257,10 @@ impl Controller for Bad {
 fn non_finite_commands_fail_and_runaways_diverge() {
     let mut cl = planar_loop(Box::new(Bad { tau: DVector::zeros(3), mode: 0 }), vec![0.0; 3], 1.0);
     let status = cl.run(|_| {}).unwrap();
-    assert!(matches!(&status, LoopStatus::Failed { time, reason } if *time == 0.0 && reason.contains("non-finite")), "{status:?}");
+    assert!(
+        matches!(&status, LoopStatus::Failed { time, reason } if *time == 0.0 && reason.contains("non-finite")),
+        "{status:?}"
+    );
     let mut cl = planar_loop(Box::new(Bad { tau: DVector::zeros(3), mode: 1 }), vec![0.0; 3], 10.0);
     cl.plant = {
         let model = robots::load("planar3").unwrap();

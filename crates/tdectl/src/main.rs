@@ -4,6 +4,8 @@
 
 mod demo;
 mod inspect;
+mod run;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -22,6 +24,10 @@ enum Command {
     /// The best demonstration available until `reproduce` lands: the built-in robots, their
     /// TDE stability margins and the speed of the dynamics.
     Demo(demo::Args),
+    /// Run one scenario file: summary.json, log.csv and plots.
+    Run(run::Args),
+    /// Run several scenarios and parameter variations in parallel into one table.
+    Sweep(sweep::Args),
 }
 
 /// An error for the user, with the exit code it maps to.
@@ -58,6 +64,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Inspect(a) => inspect::run(&a),
         Command::Demo(a) => demo::run(&a),
+        Command::Run(a) => run::run(&a),
+        Command::Sweep(a) => sweep::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

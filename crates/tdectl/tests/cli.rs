@@ -161,3 +161,113 @@ fn demo_json_reports_every_builtin_robot() {
     assert_eq!(planar["dof"], 3);
     assert!(planar["tde_condition"].as_array().unwrap().iter().all(|t| t["stable"] == true));
 }
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tdectl-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn run_writes_the_outputs_and_prints_json() {
+    let out = scratch("run").join("setpoint");
+    let scenario = root().join("scenarios/planar3-pd-setpoint.toml");
+    let o = tdectl(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+        "--set",
+        "duration=2.0",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["status"], "ok");
+    assert_eq!(v["simulated_time"], 2.0);
+    for f in ["summary.json", "log.csv", "tracking_errors.png", "torques.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    // Text mode names the scenario and the status.
+    let o = tdectl(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--set",
+        "duration=0.5",
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("planar3-pd-setpoint") && text.contains("status ok"), "{text}");
+}
+
+#[test]
+fn run_rejects_bad_scenarios_before_writing_anything() {
+    let dir = scratch("runbad");
+    let out = dir.join("never");
+    let scenario = root().join("scenarios/planar3-pd-setpoint.toml");
+    let s = scenario.to_str().unwrap();
+    let o = out.to_str().unwrap();
+    assert_bad_input(&["run", s, "--out", o, "--set", "plant.substepz=3"], &["substepz"]);
+    assert_bad_input(&["run", s, "--out", o, "--set", "duration=0"], &["duration", "0"]);
+    assert_bad_input(&["run", s, "--out", o, "--set", "controller.kp=[1,2]"], &["controller.kp"]);
+    assert_bad_input(&["run", "/nonexistent/x.toml", "--out", o], &["/nonexistent/x.toml"]);
+    let bad = tmp_file("bad-scenario.toml", "robot = \"planar3\"\nduration = [1]\n");
+    assert_bad_input(&["run", bad.to_str().unwrap(), "--out", o], &["duration"]);
+    assert!(!out.exists(), "no output for bad input");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "nothing partial left");
+}
+
+#[test]
+fn sweep_runs_the_product_in_parallel_into_one_table() {
+    let out = scratch("sweep");
+    let scenario = root().join("scenarios/planar3-pd-setpoint.toml");
+    let o = tdectl(&[
+        "sweep",
+        scenario.to_str().unwrap(),
+        "--vary",
+        "controller.kp=50,100",
+        "--vary",
+        "controller.kd=5,20",
+        "--set",
+        "duration=1.0",
+        "--no-plots",
+        "--jobs",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 4);
+    assert!(runs.iter().all(|r| r["status"] == "ok"));
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+    assert!(csv.lines().next().unwrap().contains("rms_q0"));
+    // Stiffer gains track better.
+    let rms = |kp: &str, kd: &str| {
+        runs.iter()
+            .find(|r| {
+                r["overrides"]
+                    == serde_json::json!([format!("controller.kp={kp}"), format!("controller.kd={kd}")])
+            })
+            .map(|r| r["rms"][0].as_f64().unwrap())
+            .unwrap()
+    };
+    assert!(rms("100", "20") < rms("50", "5"));
+    let bad_out = out.join("bad");
+    let b = bad_out.to_str().unwrap();
+    assert_bad_input(
+        &["sweep", scenario.to_str().unwrap(), "--out", b, "--vary", "controller.kp"],
+        &["--vary"],
+    );
+    assert_bad_input(
+        &["sweep", scenario.to_str().unwrap(), "--out", b, "--vary", "controller.kp=1,-1"],
+        &["kp[0]", "-1"],
+    );
+    assert!(!bad_out.exists(), "a sweep with a bad run starts nothing");
+}

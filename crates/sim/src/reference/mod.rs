@@ -24,9 +24,7 @@ mod tasks;
 pub use cartesian::CartesianWaypoints;
 pub use csv::CsvTrajectory;
 pub use joint::{JointSinusoid, JointWaypoints, SetPoint, WaypointProfile};
-pub use tasks::{
-    rotation_vector, PlanarCircle, PlanarCircleParams, Rt1, Rt2, Rt3, Rt3Params, Rt4, Rt4Params,
-};
+pub use tasks::{PlanarCircle, PlanarCircleParams, Rt1, Rt2, Rt3, Rt3Params, Rt4, Rt4Params};
 
 use std::fmt::Debug;
 use std::path::PathBuf;
@@ -169,7 +167,11 @@ pub fn check_joint_limits(reference: &dyn Reference, model: &Model, duration: f6
 // ---------------------------------------------------------------------------------------------
 // Validation helpers shared by the constructors.
 
-pub(crate) fn param(field: impl Into<String>, value: impl Debug, reason: impl Into<String>) -> ReferenceError {
+pub(crate) fn param(
+    field: impl Into<String>,
+    value: impl Debug,
+    reason: impl Into<String>,
+) -> ReferenceError {
     ReferenceError::Parameter { field: field.into(), value: format!("{value:?}"), reason: reason.into() }
 }
 
@@ -248,7 +250,12 @@ pub(crate) fn joint_out(out: &mut ReferenceSample, n: usize, t: f64) -> Option<&
 
 /// Check that `out` holds task targets of dimensions `dims` and no joint target; re-make it from
 /// `template` otherwise.
-pub(crate) fn task_out(out: &mut ReferenceSample, dims: &[usize], t: f64, template: impl FnOnce() -> ReferenceSample) {
+pub(crate) fn task_out(
+    out: &mut ReferenceSample,
+    dims: &[usize],
+    t: f64,
+    template: impl FnOnce() -> ReferenceSample,
+) {
     let ok = out.joint.is_none()
         && out.tasks.len() == dims.len()
         && out.tasks.iter().zip(dims).all(|(k, &d)| k.x.len() == d && k.v.len() == d && k.a.len() == d);

@@ -1,0 +1,60 @@
+//! Errors of scenarios and runs: each names the key or file and the value.
+
+use std::path::PathBuf;
+
+/// Errors from loading a scenario or running it.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// The TOML is malformed, has an unknown key or a wrong type (the message names the key).
+    #[error("scenario {file}: {message}")]
+    Parse {
+        /// The scenario file.
+        file: String,
+        /// The parser's message (key, line, column).
+        message: String,
+    },
+    /// A key with a value outside its domain.
+    #[error("scenario key {key} = {value}: {reason}")]
+    Scenario {
+        /// The key path, e.g. `reference.period`.
+        key: String,
+        /// Its value.
+        value: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// The robot model rejected something.
+    #[error(transparent)]
+    Model(#[from] tdectl_model::ModelError),
+    /// The simulator rejected something.
+    #[error(transparent)]
+    Sim(#[from] tdectl_sim::SimError),
+    /// A controller parameter was rejected.
+    #[error(transparent)]
+    Control(#[from] tdectl_control::ControlError),
+    /// A reference parameter was rejected.
+    #[error(transparent)]
+    Reference(#[from] tdectl_sim::reference::ReferenceError),
+    /// Writing the log or plots failed.
+    #[error("output: {0}")]
+    Output(String),
+}
+
+impl ExperimentError {
+    /// Whether the user's input caused this (exit code 2) rather than the machine (exit code 1).
+    pub fn is_bad_input(&self) -> bool {
+        !matches!(self, ExperimentError::Output(_) | ExperimentError::Io { .. })
+            || matches!(self, ExperimentError::Io { message, .. } if message.contains("No such file"))
+    }
+}
+
+/// Result alias of this crate.
+pub type ExperimentResult<T> = std::result::Result<T, ExperimentError>;

@@ -1,0 +1,714 @@
+//! One run: build everything a scenario names (all input errors surface here, before any
+//! output), run the closed loop, compute the metrics, and write summary.json, log.csv and plots
+//! into a temporary directory that replaces the output directory only when complete.
+
+use crate::build::{build_reference, initial_configuration};
+use crate::error::{ExperimentError, ExperimentResult};
+use crate::log::{write_atomically, RunLog};
+use crate::metrics::{ErrorStats, JointCost, StepTimes, TaskCost, Violation};
+use crate::plot::{plot_panels, plot_xy, Panel, Series};
+use crate::scenario::{ControllerSpec, DisturbanceSpec, FrictionSpec, LoadedScenario, Scenario};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tdectl_control::pd::{Pd, PdConfig};
+use tdectl_control::{Controller, TaskKind};
+use tdectl_model::spatial::{rotation_exp, rotation_log, Vec3};
+use tdectl_model::{forward_kinematics, frame_placement, robots, Data, FrameId, Model, Payload};
+use tdectl_sim::{
+    ClosedLoop, Differentiation, Disturbance, DisturbanceKind, Disturbances, Friction, LoopSettings,
+    LoopStatus, PayloadAction, PayloadEvent, Plant, PlantSettings, SensorSettings, Sensors, StepRecord,
+};
+
+/// Where and what to write.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Output directory (replaced when the run completes).
+    pub out_dir: PathBuf,
+    /// Render PNG plots.
+    pub plots: bool,
+}
+
+/// Violations per limit kind.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct Violations {
+    /// Joint position limits (true state).
+    pub position: Violation,
+    /// Joint velocity limits (true state).
+    pub velocity: Violation,
+    /// Torque limits (the controller's command).
+    pub torque: Violation,
+}
+
+/// Average costs.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct Costs {
+    /// (3.63) for a joint-space reference.
+    pub joint: Option<f64>,
+    /// (4.36) per task, in priority order, for a task-space reference.
+    pub tasks: Vec<(String, f64)>,
+}
+
+/// What `summary.json` holds.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Controller name.
+    pub controller: String,
+    /// Robot name.
+    pub robot: String,
+    /// `ok`, `diverged`, or `failed: <why>`.
+    pub status: String,
+    /// Why it diverged, if it did.
+    pub status_detail: Option<String>,
+    /// Simulated time reached, s.
+    pub simulated_time: f64,
+    /// Sampling period, s.
+    pub sample_time: f64,
+    /// Tracked coordinates (joints `q0…`, or task coordinates `ee.x`…).
+    pub coordinates: Vec<String>,
+    /// Unit of each coordinate (`rad` or `m`).
+    pub units: Vec<String>,
+    /// RMS tracking error from the measurements (what the dissertation reports), per coordinate.
+    pub rms: Vec<f64>,
+    /// Max |error| from the measurements.
+    pub max_abs: Vec<f64>,
+    /// RMS tracking error of the true state.
+    pub rms_true: Vec<f64>,
+    /// Max |error| of the true state.
+    pub max_abs_true: Vec<f64>,
+    /// Average costs.
+    pub cost: Costs,
+    /// Constraint violations.
+    pub violations: Violations,
+    /// Controller time per step, µs.
+    pub step_time_us: StepTimes,
+    /// Wall time of the closed loop, s.
+    pub wall_time_s: f64,
+}
+
+/// Resolved task coordinate bookkeeping.
+struct TaskInfo {
+    frame: Option<FrameId>,
+    kind: TaskKind,
+    coords: Vec<String>,
+    units: Vec<&'static str>,
+}
+
+fn joint_unit(model: &Model, j: usize) -> &'static str {
+    if model.joints()[j].kind == tdectl_model::JointKind::Prismatic {
+        "m"
+    } else {
+        "rad"
+    }
+}
+
+fn task_infos(model: &Model, sample: &tdectl_control::ReferenceSample) -> ExperimentResult<Vec<TaskInfo>> {
+    let mut out = Vec::new();
+    for t in &sample.tasks {
+        let (frame, coords, units) = match &t.kind {
+            TaskKind::Position { frame, axes } => {
+                let id = model.frame_id(frame)?;
+                let coords = axes.iter().map(|a| format!("{}.{}", t.name, ["x", "y", "z"][*a])).collect();
+                (Some(id), coords, vec!["m"; axes.len()])
+            }
+            TaskKind::Orientation { frame } => {
+                let id = model.frame_id(frame)?;
+                (
+                    Some(id),
+                    ["ox", "oy", "oz"].iter().map(|a| format!("{}.{a}", t.name)).collect(),
+                    vec!["rad"; 3],
+                )
+            }
+            TaskKind::Joint { joints } => (
+                None,
+                joints.iter().map(|j| format!("{}.q{j}", t.name)).collect(),
+                joints.iter().map(|&j| joint_unit(model, j)).collect(),
+            ),
+        };
+        out.push(TaskInfo { frame, kind: t.kind.clone(), coords, units });
+    }
+    Ok(out)
+}
+
+/// Task coordinates of configuration `q` and their errors against the target, appended to
+/// `values` and `errors` (no allocation once they have capacity).
+fn task_values(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    infos: &[TaskInfo],
+    sample: &tdectl_control::ReferenceSample,
+    values: &mut Vec<f64>,
+    errors: &mut Vec<f64>,
+) -> ExperimentResult<()> {
+    values.clear();
+    errors.clear();
+    forward_kinematics(model, data, q)?;
+    for (info, t) in infos.iter().zip(&sample.tasks) {
+        match &info.kind {
+            TaskKind::Position { axes, .. } => {
+                let p =
+                    frame_placement(model, data, info.frame.expect("position task has a frame"))?.translation;
+                for (c, a) in axes.iter().enumerate() {
+                    values.push(p[*a]);
+                    errors.push(t.x[c] - p[*a]);
+                }
+            }
+            TaskKind::Orientation { .. } => {
+                let r =
+                    frame_placement(model, data, info.frame.expect("orientation task has a frame"))?.rotation;
+                let target = rotation_exp(&Vec3::new(t.x[0], t.x[1], t.x[2]));
+                let e = rotation_log(&(target * r.transpose()));
+                let w = rotation_log(&r);
+                values.extend(w.iter());
+                errors.extend(e.iter());
+            }
+            TaskKind::Joint { joints } => {
+                for (c, j) in joints.iter().enumerate() {
+                    values.push(q[*j]);
+                    errors.push(t.x[c] - q[*j]);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn load_model(s: &Scenario, base: &Path) -> ExperimentResult<Model> {
+    let mut model = if robots::urdf(&s.robot).is_some() {
+        robots::load(&s.robot)?
+    } else {
+        let p = Path::new(&s.robot);
+        let path = if p.is_absolute() { p.to_path_buf() } else { base.join(p) };
+        if !path.exists() {
+            return Err(ExperimentError::Scenario {
+                key: "robot".into(),
+                value: s.robot.clone(),
+                reason: format!(
+                    "not a built-in robot ({}) and no file {}",
+                    robots::BUILTIN.join(", "),
+                    path.display()
+                ),
+            });
+        }
+        Model::from_urdf_file(&path)?
+    };
+    if let Some(g) = s.plant.gravity {
+        model.set_gravity(Vec3::from(g))?;
+    }
+    Ok(model)
+}
+
+fn friction(s: &Scenario, model: &Model) -> ExperimentResult<Friction> {
+    let n = model.nv();
+    let urdf = Friction::from_model(model);
+    Ok(match &s.plant.friction {
+        FrictionSpec::Named(name) if name == "urdf" => urdf,
+        FrictionSpec::Named(name) if name == "none" => Friction::none(n),
+        FrictionSpec::Named(name) => {
+            return Err(ExperimentError::Scenario {
+                key: "plant.friction".into(),
+                value: format!("\"{name}\""),
+                reason: "expected \"urdf\", \"none\" or a table".into(),
+            })
+        }
+        FrictionSpec::Table(t) => Friction {
+            viscous: t.viscous.clone().unwrap_or(urdf.viscous),
+            coulomb: t.coulomb.clone().unwrap_or(urdf.coulomb),
+            coulomb_velocity: t.coulomb_velocity.unwrap_or(urdf.coulomb_velocity),
+            stribeck: t.stribeck.clone().unwrap_or(urdf.stribeck),
+            stribeck_velocity: t.stribeck_velocity.unwrap_or(urdf.stribeck_velocity),
+        },
+    })
+}
+
+fn sensors(s: &Scenario, n: usize) -> ExperimentResult<Sensors> {
+    let differentiation = match s.sensors.differentiation.as_str() {
+        "backward_difference" => Differentiation::BackwardDifference,
+        "low_pass" => Differentiation::LowPass {
+            cutoff_hz: s.sensors.cutoff_hz.ok_or_else(|| ExperimentError::Scenario {
+                key: "sensors.cutoff_hz".into(),
+                value: "(missing)".into(),
+                reason: "required with differentiation = \"low_pass\"".into(),
+            })?,
+        },
+        other => {
+            return Err(ExperimentError::Scenario {
+                key: "sensors.differentiation".into(),
+                value: format!("\"{other}\""),
+                reason: "expected \"backward_difference\" or \"low_pass\"".into(),
+            })
+        }
+    };
+    let settings = SensorSettings {
+        quantization: s.sensors.quantization.expand("sensors.quantization", n)?,
+        noise_std: s.sensors.noise_std.expand("sensors.noise_std", n)?,
+        seed: s.seed,
+        differentiation,
+    };
+    Ok(Sensors::new(settings, n)?)
+}
+
+fn disturbances(s: &Scenario, n: usize) -> ExperimentResult<Disturbances> {
+    let list = s
+        .plant
+        .disturbance
+        .iter()
+        .enumerate()
+        .map(|(i, d)| match *d {
+            DisturbanceSpec::Step { joint, start, magnitude } => {
+                Disturbance { joint, kind: DisturbanceKind::Step { start, magnitude } }
+            }
+            DisturbanceSpec::Impulse { joint, start, magnitude, width } => {
+                Disturbance { joint, kind: DisturbanceKind::Impulse { start, magnitude, width } }
+            }
+            DisturbanceSpec::Sinusoid { joint, start, amplitude, frequency_hz, phase } => Disturbance {
+                joint,
+                kind: DisturbanceKind::Sinusoid { start, amplitude, frequency_hz, phase },
+            },
+            DisturbanceSpec::Noise { joint, start, std, bandwidth_hz } => Disturbance {
+                joint,
+                // Each noise source its own stream, all from the scenario seed.
+                kind: DisturbanceKind::BandLimitedNoise {
+                    start,
+                    std,
+                    bandwidth_hz,
+                    seed: s.seed ^ (0x9e37 + i as u64),
+                },
+            },
+        })
+        .collect();
+    Ok(Disturbances::new(list, n)?)
+}
+
+fn payload_events(s: &Scenario, model: &Model) -> ExperimentResult<Vec<PayloadEvent>> {
+    let mut events = Vec::new();
+    for (i, p) in s.plant.payload.iter().enumerate() {
+        let frame = model.frame_id(&p.frame).map_err(|e| ExperimentError::Scenario {
+            key: format!("plant.payload[{i}].frame"),
+            value: format!("\"{}\"", p.frame),
+            reason: e.to_string(),
+        })?;
+        let com = Vec3::from(p.com.unwrap_or([0.0; 3]));
+        let inertia = p.inertia.map_or_else(nalgebra::Matrix3::zeros, |r| {
+            nalgebra::Matrix3::new(
+                r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+            )
+        });
+        let payload = Payload::new(p.mass, com, inertia).map_err(|e| ExperimentError::Scenario {
+            key: format!("plant.payload[{i}]"),
+            value: format!("mass {}", p.mass),
+            reason: e.to_string(),
+        })?;
+        let attach = events.len();
+        events.push(PayloadEvent { time: p.time, action: PayloadAction::Attach { frame, payload } });
+        if let Some(t) = p.drop_at {
+            if t.is_nan() || t < p.time {
+                return Err(ExperimentError::Scenario {
+                    key: format!("plant.payload[{i}].drop_at"),
+                    value: format!("{t}"),
+                    reason: format!("before the attach time {}", p.time),
+                });
+            }
+            events.push(PayloadEvent { time: t, action: PayloadAction::Drop { event: attach } });
+        }
+    }
+    Ok(events)
+}
+
+/// Position (lower, upper), velocity and torque limits.
+type Limits = (Vec<(f64, f64)>, Vec<f64>, Vec<f64>);
+
+fn limits(s: &Scenario, model: &Model) -> ExperimentResult<Limits> {
+    let n = model.nv();
+    let position = match &s.limits.position {
+        Some(v) => v.expand("limits.position", n)?.into_iter().map(|p| (-p, p)).collect(),
+        None => model.position_limits().collect(),
+    };
+    let velocity = match &s.limits.velocity {
+        Some(v) => v.expand("limits.velocity", n)?,
+        None => model.velocity_limits().collect(),
+    };
+    let torque = match &s.limits.torque {
+        Some(v) => v.expand("limits.torque", n)?,
+        None => model.effort_limits().collect(),
+    };
+    Ok((position, velocity, torque))
+}
+
+fn controller(s: &Scenario, n: usize, torque_limit: &[f64]) -> ExperimentResult<Box<dyn Controller>> {
+    Ok(match &s.controller {
+        ControllerSpec::Pd { kp, kd } => Box::new(Pd::new(
+            PdConfig {
+                kp: kp.expand("controller.kp", n)?,
+                kd: kd.expand("controller.kd", n)?,
+                torque_limit: torque_limit.to_vec(),
+            },
+            n,
+        )?),
+    })
+}
+
+/// Everything a run needs, built and checked.
+struct Prepared {
+    model: Model,
+    cl: ClosedLoop<'static>,
+    controller_name: String,
+    diag_names: Vec<String>,
+    template: tdectl_control::ReferenceSample,
+    infos: Vec<TaskInfo>,
+    limits: Limits,
+}
+
+fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
+    let s = &loaded.scenario;
+    let model = load_model(s, &loaded.base_dir)?;
+    let n = model.nv();
+    let reference = build_reference(&s.reference, &model, &loaded.base_dir, s.duration)?;
+    let q0 = initial_configuration(s, &model, reference.as_ref())?;
+    let plant_settings = PlantSettings {
+        substeps: s.plant.substeps,
+        friction: friction(s, &model)?,
+        saturate: s.plant.saturate,
+    };
+    let plant = Plant::new(model.clone(), plant_settings, &q0)?;
+    let limits = limits(s, &model)?;
+    let ctrl = controller(s, n, &limits.2)?;
+    let controller_name = ctrl.name().to_string();
+    let diag_names = ctrl.diagnostic_names();
+    let template = reference.template();
+    let infos = task_infos(&model, &template)?;
+    let cl = ClosedLoop {
+        plant,
+        sensors: sensors(s, n)?,
+        controller: ctrl,
+        reference,
+        disturbances: disturbances(s, n)?,
+        payload_events: payload_events(s, &model)?,
+        settings: LoopSettings {
+            dt: s.sample_time,
+            duration: s.duration,
+            position_margin: s.divergence.position_margin,
+            velocity_factor: s.divergence.velocity_factor,
+        },
+    };
+    cl.check()?;
+    Ok(Prepared { model, cl, controller_name, diag_names, template, infos, limits })
+}
+
+/// Build and check everything a scenario names without running it: the errors `run_scenario`
+/// would give before its first step.
+pub fn check_scenario(loaded: &LoadedScenario) -> ExperimentResult<()> {
+    prepare(loaded).map(|_| ())
+}
+
+/// Build, run, and write one scenario.
+pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentResult<Summary> {
+    let s = &loaded.scenario;
+    let Prepared { model, mut cl, controller_name, diag_names, template, infos, limits } = prepare(loaded)?;
+    let (pos_lim, vel_lim, tau_lim) = limits;
+    let n = model.nv();
+
+    // Columns and accumulators.
+    let joint_ref = template.joint.is_some();
+    let coords: Vec<String> = if joint_ref {
+        (0..n).map(|i| format!("q{i}")).collect()
+    } else {
+        infos.iter().flat_map(|t| t.coords.clone()).collect()
+    };
+    let units: Vec<String> = if joint_ref {
+        (0..n).map(|i| joint_unit(&model, i).to_string()).collect()
+    } else {
+        infos.iter().flat_map(|t| t.units.iter().map(|u| u.to_string())).collect()
+    };
+    let mut columns = vec!["t".to_string()];
+    for i in 0..n {
+        columns.extend([
+            format!("q{i}"),
+            format!("v{i}"),
+            format!("q{i}_meas"),
+            format!("v{i}_meas"),
+            format!("a{i}_meas"),
+        ]);
+    }
+    if joint_ref {
+        for i in 0..n {
+            columns.extend([format!("q{i}_ref"), format!("v{i}_ref"), format!("e{i}")]);
+        }
+    } else {
+        for c in &coords {
+            columns.extend([c.clone(), format!("{c}_ref"), format!("{c}_err")]);
+        }
+    }
+    for i in 0..n {
+        columns.extend([format!("tau{i}_cmd"), format!("tau{i}"), format!("tau{i}_ext")]);
+    }
+    columns.push("step_time_us".into());
+    columns.extend(diag_names.iter().cloned());
+    let steps = (s.duration / s.sample_time).round() as usize;
+    let mut log = RunLog::new(columns.clone(), steps);
+    let mut row = Vec::with_capacity(columns.len());
+    let mut stats = ErrorStats::new(coords.clone());
+    let mut stats_true = ErrorStats::new(coords.clone());
+    let mut joint_cost = JointCost::new(s.metrics.cost_q, s.metrics.cost_r, n);
+    let mut task_costs: Vec<TaskCost> =
+        infos.iter().map(|_| TaskCost::new(s.metrics.task_q, s.metrics.task_r)).collect();
+    let mut violations = Violations::default();
+    let mut times: Vec<u64> = Vec::with_capacity(steps);
+    let mut kin = Data::new(&model);
+    let (mut values, mut errors, mut values_true, mut errors_true) = (
+        Vec::with_capacity(coords.len()),
+        Vec::with_capacity(coords.len()),
+        Vec::new(),
+        Vec::with_capacity(coords.len()),
+    );
+    let (mut e, mut de, mut e_true, mut prev_tau) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut failure: Option<ExperimentError> = None;
+    let mut last_time = 0.0;
+
+    let wall = Instant::now();
+    let status = cl.run(|r: &StepRecord| {
+        if failure.is_some() {
+            return;
+        }
+        last_time = r.time + s.sample_time;
+        let m = r.measurement;
+        row.clear();
+        row.push(r.time);
+        for i in 0..n {
+            row.extend([r.q_true[i], r.v_true[i], m.q[i], m.v[i], m.a[i]]);
+        }
+        if let Some(j) = &r.reference.joint {
+            for i in 0..n {
+                e[i] = j.q[i] - m.q[i];
+                de[i] = j.v[i] - m.v[i];
+                e_true[i] = j.q[i] - r.q_true[i];
+                row.extend([j.q[i], j.v[i], e[i]]);
+            }
+            stats.add(&e);
+            stats_true.add(&e_true);
+            joint_cost.add(&e, &de, r.tau_command);
+        } else {
+            let res =
+                task_values(&model, &mut kin, m.q.as_slice(), &infos, r.reference, &mut values, &mut errors)
+                    .and_then(|()| {
+                        task_values(
+                            &model,
+                            &mut kin,
+                            r.q_true,
+                            &infos,
+                            r.reference,
+                            &mut values_true,
+                            &mut errors_true,
+                        )
+                    });
+            if let Err(err) = res {
+                failure = Some(err);
+                return;
+            }
+            let mut c = 0;
+            for t in r.reference.tasks.iter() {
+                for k in 0..t.x.len() {
+                    row.extend([values[c], t.x[k], errors[c]]);
+                    c += 1;
+                }
+            }
+            stats.add(&errors);
+            stats_true.add(&errors_true);
+            let dtau_sq: f64 = if r.k == 0 {
+                0.0
+            } else {
+                r.tau_command.iter().zip(&prev_tau).map(|(a, b)| (a - b) * (a - b)).sum()
+            };
+            let mut start = 0;
+            for (cost, t) in task_costs.iter_mut().zip(&r.reference.tasks) {
+                cost.add(&errors[start..start + t.x.len()], dtau_sq);
+                start += t.x.len();
+            }
+        }
+        for i in 0..n {
+            row.extend([r.tau_command[i], r.tau_applied[i], r.tau_external[i]]);
+            violations.position.add(r.q_true[i], pos_lim[i].0, pos_lim[i].1, s.sample_time);
+            violations.velocity.add(r.v_true[i], -vel_lim[i], vel_lim[i], s.sample_time);
+            violations.torque.add(r.tau_command[i], -tau_lim[i], tau_lim[i], s.sample_time);
+            prev_tau[i] = r.tau_command[i];
+        }
+        row.push(r.step_time_ns as f64 / 1000.0);
+        row.extend_from_slice(r.diagnostics);
+        times.push(r.step_time_ns);
+        if let Err(err) = log.push_row(&row) {
+            failure = Some(ExperimentError::Output(err.to_string()));
+        }
+    })?;
+    let wall_time_s = wall.elapsed().as_secs_f64();
+    if let Some(err) = failure {
+        return Err(err);
+    }
+    let (status, status_detail) = match status {
+        LoopStatus::Ok => ("ok".to_string(), None),
+        LoopStatus::Diverged { time, reason } => {
+            ("diverged".to_string(), Some(format!("t = {time:.3} s: {reason}")))
+        }
+        LoopStatus::Failed { time, reason } => {
+            (format!("failed: {reason}"), Some(format!("t = {time:.3} s")))
+        }
+    };
+    let summary = Summary {
+        scenario: loaded.name.clone(),
+        controller: controller_name,
+        robot: s.robot.clone(),
+        status,
+        status_detail,
+        simulated_time: last_time,
+        sample_time: s.sample_time,
+        coordinates: coords,
+        units,
+        rms: stats.rms(),
+        max_abs: stats.max_abs().to_vec(),
+        rms_true: stats_true.rms(),
+        max_abs_true: stats_true.max_abs().to_vec(),
+        cost: Costs {
+            joint: joint_ref.then(|| joint_cost.value()),
+            tasks: infos
+                .iter()
+                .zip(&template.tasks)
+                .zip(&task_costs)
+                .map(|((_, t), c)| (t.name.clone(), c.value()))
+                .collect(),
+        },
+        violations,
+        step_time_us: StepTimes::from_ns(&mut times),
+        wall_time_s,
+    };
+    write_outputs(&summary, &log, &template, opts)?;
+    Ok(summary)
+}
+
+/// Write everything into `<out>.partial-<pid>`, then swap it in.
+fn write_outputs(
+    summary: &Summary,
+    log: &RunLog,
+    template: &tdectl_control::ReferenceSample,
+    opts: &RunOptions,
+) -> ExperimentResult<()> {
+    let out = &opts.out_dir;
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent)
+        .map_err(|e| ExperimentError::Io { path: parent.to_path_buf(), message: e.to_string() })?;
+    let name = out.file_name().map_or("run".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let result = (|| -> ExperimentResult<()> {
+        std::fs::create_dir_all(&tmp)
+            .map_err(|e| ExperimentError::Io { path: tmp.clone(), message: e.to_string() })?;
+        let json =
+            serde_json::to_string_pretty(summary).map_err(|e| ExperimentError::Output(e.to_string()))?;
+        write_atomically(&tmp.join("summary.json"), json.as_bytes())
+            .map_err(|e| ExperimentError::Output(e.to_string()))?;
+        log.write_csv(&tmp.join("log.csv")).map_err(|e| ExperimentError::Output(e.to_string()))?;
+        if opts.plots {
+            write_plots(summary, log, template, &tmp)?;
+        }
+        if out.exists() {
+            std::fs::remove_dir_all(out)
+                .map_err(|e| ExperimentError::Io { path: out.clone(), message: e.to_string() })?;
+        }
+        std::fs::rename(&tmp, out)
+            .map_err(|e| ExperimentError::Io { path: out.clone(), message: e.to_string() })?;
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    result
+}
+
+fn write_plots(
+    summary: &Summary,
+    log: &RunLog,
+    template: &tdectl_control::ReferenceSample,
+    dir: &Path,
+) -> ExperimentResult<()> {
+    let out = |e: crate::plot::PlotError| ExperimentError::Output(e.to_string());
+    let t = log.column("t").unwrap_or(&[]);
+    let n = (0..).take_while(|i| log.column(&format!("tau{i}")).is_some()).count();
+    let joint_ref = template.joint.is_some();
+    // Tracking errors, one panel per coordinate.
+    let err_cols: Vec<String> = if joint_ref {
+        (0..n).map(|i| format!("e{i}")).collect()
+    } else {
+        summary.coordinates.iter().map(|c| format!("{c}_err")).collect()
+    };
+    let labels: Vec<String> =
+        summary.coordinates.iter().zip(&summary.units).map(|(c, u)| format!("{c} error [{u}]")).collect();
+    let panels: Vec<Panel> = err_cols
+        .iter()
+        .zip(&labels)
+        .filter_map(|(c, l)| {
+            log.column(c)
+                .map(|v| Panel { y_label: l, series: vec![Series { name: "error (measured)", values: v }] })
+        })
+        .collect();
+    let title = format!("{} — {}: tracking errors", summary.scenario, summary.controller);
+    plot_panels(&dir.join("tracking_errors.png"), &title, t, &panels).map_err(out)?;
+    // Torques.
+    let names: Vec<(String, String, String)> =
+        (0..n).map(|i| (format!("tau{i}_cmd"), format!("tau{i}"), format!("τ{i} [N·m]"))).collect();
+    let panels: Vec<Panel> = names
+        .iter()
+        .filter_map(|(c, a, l)| {
+            Some(Panel {
+                y_label: l,
+                series: vec![
+                    Series { name: "command", values: log.column(c)? },
+                    Series { name: "applied", values: log.column(a)? },
+                ],
+            })
+        })
+        .collect();
+    let title = format!("{} — {}: torques", summary.scenario, summary.controller);
+    plot_panels(&dir.join("torques.png"), &title, t, &panels).map_err(out)?;
+    if !joint_ref {
+        let refs: Vec<(String, String, String)> = summary
+            .coordinates
+            .iter()
+            .zip(&summary.units)
+            .map(|(c, u)| (c.clone(), format!("{c}_ref"), format!("{c} [{u}]")))
+            .collect();
+        let panels: Vec<Panel> = refs
+            .iter()
+            .filter_map(|(c, r, label)| {
+                Some(Panel {
+                    y_label: label,
+                    series: vec![
+                        Series { name: "measured", values: log.column(c)? },
+                        Series { name: "reference", values: log.column(r)? },
+                    ],
+                })
+            })
+            .collect();
+        let title = format!("{} — {}: task coordinates", summary.scenario, summary.controller);
+        plot_panels(&dir.join("tasks.png"), &title, t, &panels).map_err(out)?;
+        // The path of a planar position task.
+        if let Some(task) = template
+            .tasks
+            .iter()
+            .find(|t| matches!(&t.kind, TaskKind::Position { axes, .. } if axes.len() >= 2))
+        {
+            let (x, y) = (format!("{}.x", task.name), format!("{}.y", task.name));
+            if let (Some(xm), Some(ym), Some(xr), Some(yr)) = (
+                log.column(&x),
+                log.column(&y),
+                log.column(&format!("{x}_ref")),
+                log.column(&format!("{y}_ref")),
+            ) {
+                let title = format!("{} — {}: {} path", summary.scenario, summary.controller, task.name);
+                plot_xy(&dir.join("path.png"), &title, &[("measured", xm, ym), ("reference", xr, yr)])
+                    .map_err(out)?;
+            }
+        }
+    }
+    Ok(())
+}

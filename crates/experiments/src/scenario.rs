@@ -1,0 +1,547 @@
+//! Scenario files (TOML): everything one run needs, with the dissertation's defaults.
+//! The format is documented in docs/scenarios.md. Unknown keys and wrong types are errors that
+//! name the key; `--set key.path=value` overrides any key before the file is checked.
+
+use crate::error::{ExperimentError, ExperimentResult};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A scenario.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name of the run (default: the file name without extension).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// One line of description.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Built-in robot name or a URDF path (relative to the scenario file).
+    pub robot: String,
+    /// Run length, s.
+    pub duration: f64,
+    /// Sampling period T_s, s.
+    #[serde(default = "default_sample_time")]
+    pub sample_time: f64,
+    /// Seed of every random draw of the run.
+    #[serde(default)]
+    pub seed: u64,
+    /// Initial joint positions (default: the reference's start).
+    #[serde(default)]
+    pub initial_q: Option<Vec<f64>>,
+    /// Plant options.
+    #[serde(default)]
+    pub plant: PlantSpec,
+    /// Sensor options.
+    #[serde(default)]
+    pub sensors: SensorSpec,
+    /// The reference.
+    pub reference: ReferenceSpec,
+    /// The controller.
+    pub controller: ControllerSpec,
+    /// Limits given to constrained controllers and checked in the summary (default: URDF).
+    #[serde(default)]
+    pub limits: LimitsSpec,
+    /// Metric weights.
+    #[serde(default)]
+    pub metrics: MetricsSpec,
+    /// Divergence bounds.
+    #[serde(default)]
+    pub divergence: DivergenceSpec,
+}
+
+fn default_sample_time() -> f64 {
+    1e-3
+}
+
+/// Plant options.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// RK4 sub-steps per sampling period.
+    #[serde(default = "default_substeps")]
+    pub substeps: usize,
+    /// Clamp commands at the URDF effort limits.
+    #[serde(default = "yes")]
+    pub saturate: bool,
+    /// Friction: `"urdf"` (default), `"none"`, or a table.
+    #[serde(default)]
+    pub friction: FrictionSpec,
+    /// Payload schedule.
+    #[serde(default)]
+    pub payload: Vec<PayloadSpec>,
+    /// External torque disturbances.
+    #[serde(default)]
+    pub disturbance: Vec<DisturbanceSpec>,
+    /// Gravity vector, m/s² (default [0, 0, −9.81]).
+    #[serde(default)]
+    pub gravity: Option<[f64; 3]>,
+}
+
+impl Default for PlantSpec {
+    fn default() -> Self {
+        Self {
+            substeps: default_substeps(),
+            saturate: true,
+            friction: FrictionSpec::default(),
+            payload: vec![],
+            disturbance: vec![],
+            gravity: None,
+        }
+    }
+}
+
+fn default_substeps() -> usize {
+    10
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Friction of the plant.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum FrictionSpec {
+    /// `"urdf"` or `"none"`.
+    Named(String),
+    /// Explicit values.
+    Table(FrictionTable),
+}
+
+impl Default for FrictionSpec {
+    fn default() -> Self {
+        FrictionSpec::Named("urdf".into())
+    }
+}
+
+/// Explicit friction values (defaults: the URDF's viscous and Coulomb values).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionTable {
+    /// Viscous coefficients, N·m·s/rad.
+    #[serde(default)]
+    pub viscous: Option<Vec<f64>>,
+    /// Coulomb levels, N·m.
+    #[serde(default)]
+    pub coulomb: Option<Vec<f64>>,
+    /// Smooth-sign velocity scale, rad/s.
+    #[serde(default)]
+    pub coulomb_velocity: Option<f64>,
+    /// Stribeck excess, N·m.
+    #[serde(default)]
+    pub stribeck: Option<Vec<f64>>,
+    /// Stribeck velocity, rad/s.
+    #[serde(default)]
+    pub stribeck_velocity: Option<f64>,
+}
+
+/// A payload attached at `time` and optionally dropped at `drop_at`.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadSpec {
+    /// Frame (link) name.
+    pub frame: String,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Attach time, s.
+    #[serde(default)]
+    pub time: f64,
+    /// Drop time, s.
+    #[serde(default)]
+    pub drop_at: Option<f64>,
+    /// Centre of mass in the frame, m.
+    #[serde(default)]
+    pub com: Option<[f64; 3]>,
+    /// Inertia about the COM in frame axes, rows, kg·m².
+    #[serde(default)]
+    pub inertia: Option<[[f64; 3]; 3]>,
+}
+
+/// An external torque disturbance on one joint.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DisturbanceSpec {
+    /// Step.
+    Step {
+        /// Joint index (0-based).
+        joint: usize,
+        /// Onset, s.
+        #[serde(default)]
+        start: f64,
+        /// N·m.
+        magnitude: f64,
+    },
+    /// Rectangular pulse.
+    Impulse {
+        /// Joint index.
+        joint: usize,
+        /// Onset, s.
+        start: f64,
+        /// N·m.
+        magnitude: f64,
+        /// s.
+        width: f64,
+    },
+    /// Sinusoid.
+    Sinusoid {
+        /// Joint index.
+        joint: usize,
+        /// Onset, s.
+        #[serde(default)]
+        start: f64,
+        /// N·m.
+        amplitude: f64,
+        /// Hz.
+        frequency_hz: f64,
+        /// rad.
+        #[serde(default)]
+        phase: f64,
+    },
+    /// Band-limited Gaussian noise.
+    Noise {
+        /// Joint index.
+        joint: usize,
+        /// Onset, s.
+        #[serde(default)]
+        start: f64,
+        /// Standard deviation, N·m.
+        std: f64,
+        /// Hz.
+        bandwidth_hz: f64,
+    },
+}
+
+/// Sensor options.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// Encoder resolution, rad per count (one value for all joints, or one per joint).
+    #[serde(default = "default_quantization")]
+    pub quantization: ScalarOrVec,
+    /// Gaussian position noise standard deviation, rad.
+    #[serde(default = "zero")]
+    pub noise_std: ScalarOrVec,
+    /// `"backward_difference"` (Sec. 2.4.1, default) or `"low_pass"` (labelled filtered).
+    #[serde(default = "default_differentiation")]
+    pub differentiation: String,
+    /// Cut-off of the low-pass estimate, Hz.
+    #[serde(default)]
+    pub cutoff_hz: Option<f64>,
+}
+
+impl Default for SensorSpec {
+    fn default() -> Self {
+        Self {
+            quantization: default_quantization(),
+            noise_std: zero(),
+            differentiation: default_differentiation(),
+            cutoff_hz: None,
+        }
+    }
+}
+
+fn default_quantization() -> ScalarOrVec {
+    ScalarOrVec::Scalar(1.25e-3_f64.to_radians())
+}
+
+fn zero() -> ScalarOrVec {
+    ScalarOrVec::Scalar(0.0)
+}
+
+fn default_differentiation() -> String {
+    "backward_difference".into()
+}
+
+/// One value for every joint, or one per joint.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum ScalarOrVec {
+    /// Same for all joints.
+    Scalar(f64),
+    /// Per joint.
+    Vec(Vec<f64>),
+}
+
+impl ScalarOrVec {
+    /// Expand to `n` values; an error names `field` when the length is wrong.
+    pub fn expand(&self, field: &str, n: usize) -> ExperimentResult<Vec<f64>> {
+        match self {
+            ScalarOrVec::Scalar(v) => Ok(vec![*v; n]),
+            ScalarOrVec::Vec(v) if v.len() == n => Ok(v.clone()),
+            ScalarOrVec::Vec(v) => Err(ExperimentError::Scenario {
+                key: field.to_string(),
+                value: format!("{v:?}"),
+                reason: format!("needs {n} entries (one per joint) or a single number"),
+            }),
+        }
+    }
+}
+
+/// The reference (see docs/scenarios.md for each kind's keys).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReferenceSpec {
+    /// q_c + A sin(2π φ(t)/T), started at rest.
+    JointSinusoid {
+        /// q_c, rad (default DESIGN.md's [0, 0, 0.6]).
+        #[serde(default)]
+        center: Option<Vec<f64>>,
+        /// A, rad (default [0.5, 0.2, 0.8]).
+        #[serde(default)]
+        amplitude: Option<Vec<f64>>,
+        /// T, s (default 5).
+        #[serde(default)]
+        period: Option<f64>,
+        /// Start-up ramp, s (default 1).
+        #[serde(default)]
+        ramp: Option<f64>,
+    },
+    /// Constant joint target.
+    SetPoint {
+        /// rad.
+        q: Vec<f64>,
+    },
+    /// Joint waypoints.
+    JointWaypoints {
+        /// s, strictly increasing.
+        times: Vec<f64>,
+        /// One row per time, rad.
+        positions: Vec<Vec<f64>>,
+        /// `"minimum_jerk"` (default) or `"quintic"`.
+        #[serde(default)]
+        profile: Option<String>,
+    },
+    /// Cartesian waypoints of a frame origin.
+    CartesianWaypoints {
+        /// Frame name.
+        frame: String,
+        /// s.
+        times: Vec<f64>,
+        /// World positions, m.
+        positions: Vec<[f64; 3]>,
+        /// Axes to control (default all: [0, 1, 2]).
+        #[serde(default)]
+        axes: Option<Vec<usize>>,
+    },
+    /// A CSV trajectory file.
+    Csv {
+        /// Path (relative to the scenario file).
+        path: PathBuf,
+    },
+    /// RT1 (planar3): ee circle + small q1 reference.
+    Rt1,
+    /// RT2 (planar3): ee circle + large, conflicting q1 reference.
+    Rt2,
+    /// RT3 (planar3): two tangent circles through the straight arm.
+    Rt3,
+    /// RT4 (iiwa14): TCP circle, orientation hold, q1 sweep.
+    Rt4,
+}
+
+/// The controller and its parameters.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControllerSpec {
+    /// Joint PD (test controller, not from the dissertation).
+    Pd {
+        /// K_P per joint (or one for all), N·m/rad.
+        kp: ScalarOrVec,
+        /// K_D per joint (or one for all), N·m·s/rad.
+        kd: ScalarOrVec,
+    },
+}
+
+/// Limits given to constrained controllers and checked in the summary.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsSpec {
+    /// Symmetric position limit, rad (default: the URDF's lower/upper).
+    #[serde(default)]
+    pub position: Option<ScalarOrVec>,
+    /// Velocity limit, rad/s (default: URDF).
+    #[serde(default)]
+    pub velocity: Option<ScalarOrVec>,
+    /// Torque limit, N·m (default: URDF effort).
+    #[serde(default)]
+    pub torque: Option<ScalarOrVec>,
+}
+
+/// Weights of the average costs.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsSpec {
+    /// Block weights of E = [e(k), ė(k), e(k−1), ė(k−1)] in (3.63) (Sec. 3.4.1: 500, 10, 50, 1).
+    #[serde(default = "default_cost_q")]
+    pub cost_q: [f64; 4],
+    /// Weight of ‖Δτ‖² in (3.63) (Sec. 3.4.1: 5).
+    #[serde(default = "default_cost_r")]
+    pub cost_r: f64,
+    /// Weight of ‖e(xᵢ)‖² in (4.36) (Sec. 4.5.1: 200).
+    #[serde(default = "default_task_q")]
+    pub task_q: f64,
+    /// Weight of ‖Δτ‖² in (4.36) (Sec. 4.5.1: 10).
+    #[serde(default = "default_task_r")]
+    pub task_r: f64,
+}
+
+impl Default for MetricsSpec {
+    fn default() -> Self {
+        Self {
+            cost_q: default_cost_q(),
+            cost_r: default_cost_r(),
+            task_q: default_task_q(),
+            task_r: default_task_r(),
+        }
+    }
+}
+
+fn default_cost_q() -> [f64; 4] {
+    [500.0, 10.0, 50.0, 1.0]
+}
+fn default_cost_r() -> f64 {
+    5.0
+}
+fn default_task_q() -> f64 {
+    200.0
+}
+fn default_task_r() -> f64 {
+    10.0
+}
+
+/// When a run counts as diverged.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DivergenceSpec {
+    /// Joint beyond its position limits by more than this, rad.
+    #[serde(default = "default_margin")]
+    pub position_margin: f64,
+    /// Joint faster than this many times its velocity limit.
+    #[serde(default = "default_velocity_factor")]
+    pub velocity_factor: f64,
+}
+
+impl Default for DivergenceSpec {
+    fn default() -> Self {
+        Self { position_margin: default_margin(), velocity_factor: default_velocity_factor() }
+    }
+}
+
+fn default_margin() -> f64 {
+    0.5
+}
+fn default_velocity_factor() -> f64 {
+    10.0
+}
+
+/// A scenario read from a file, with the directory relative paths start from.
+#[derive(Clone, Debug)]
+pub struct LoadedScenario {
+    /// The checked scenario.
+    pub scenario: Scenario,
+    /// Name (explicit, or the file stem).
+    pub name: String,
+    /// Directory of the file.
+    pub base_dir: PathBuf,
+}
+
+/// Apply `key.path=value` overrides to a TOML document.
+pub fn apply_overrides(doc: &mut toml::Table, overrides: &[String]) -> ExperimentResult<()> {
+    for o in overrides {
+        let (path, raw) = o.split_once('=').ok_or_else(|| ExperimentError::Scenario {
+            key: "--set".into(),
+            value: o.clone(),
+            reason: "expected key.path=value".into(),
+        })?;
+        let path = path.trim();
+        if path.is_empty() || path.split('.').any(str::is_empty) {
+            return Err(ExperimentError::Scenario {
+                key: "--set".into(),
+                value: o.clone(),
+                reason: "empty key".into(),
+            });
+        }
+        // A TOML value if it parses as one (numbers, arrays, booleans, quoted strings), else a string.
+        let value: toml::Value = match format!("v = {raw}").parse::<toml::Table>() {
+            Ok(mut t) => t.remove("v").expect("parsed key"),
+            Err(_) => toml::Value::String(raw.trim().to_string()),
+        };
+        let mut table = &mut *doc;
+        let keys: Vec<&str> = path.split('.').collect();
+        for (i, k) in keys.iter().enumerate() {
+            if i + 1 == keys.len() {
+                table.insert(k.to_string(), value.clone());
+                break;
+            }
+            let entry = table.entry(k.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            table = entry.as_table_mut().ok_or_else(|| ExperimentError::Scenario {
+                key: keys[..=i].join("."),
+                value: o.clone(),
+                reason: "is not a table, cannot set a key inside it".into(),
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Parse a scenario from TOML text with overrides; `origin` names the file in errors.
+pub fn parse_scenario(text: &str, overrides: &[String], origin: &str) -> ExperimentResult<Scenario> {
+    let mut doc: toml::Table = text.parse().map_err(|e: toml::de::Error| ExperimentError::Parse {
+        file: origin.to_string(),
+        message: e.to_string(),
+    })?;
+    apply_overrides(&mut doc, overrides)?;
+    let scenario: Scenario = toml::Value::Table(doc).try_into().map_err(|e: toml::de::Error| {
+        ExperimentError::Parse { file: origin.to_string(), message: e.to_string() }
+    })?;
+    check_numbers(&scenario)?;
+    Ok(scenario)
+}
+
+/// Read a scenario file.
+pub fn load_scenario(path: &Path, overrides: &[String]) -> ExperimentResult<LoadedScenario> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ExperimentError::Io { path: path.to_path_buf(), message: e.to_string() })?;
+    let scenario = parse_scenario(&text, overrides, &path.display().to_string())?;
+    let name = scenario
+        .name
+        .clone()
+        .unwrap_or_else(|| path.file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned()));
+    let base_dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    Ok(LoadedScenario { scenario, name, base_dir })
+}
+
+fn positive(key: &str, v: f64) -> ExperimentResult<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ExperimentError::Scenario {
+            key: key.into(),
+            value: format!("{v}"),
+            reason: "must be positive".into(),
+        })
+    }
+}
+
+/// The checks that do not need the robot.
+fn check_numbers(s: &Scenario) -> ExperimentResult<()> {
+    positive("duration", s.duration)?;
+    positive("sample_time", s.sample_time)?;
+    if s.sample_time > s.duration {
+        return Err(ExperimentError::Scenario {
+            key: "sample_time".into(),
+            value: format!("{}", s.sample_time),
+            reason: format!("longer than the duration {}", s.duration),
+        });
+    }
+    if s.plant.substeps == 0 {
+        return Err(ExperimentError::Scenario {
+            key: "plant.substeps".into(),
+            value: "0".into(),
+            reason: "at least 1".into(),
+        });
+    }
+    positive("divergence.position_margin", s.divergence.position_margin)?;
+    positive("divergence.velocity_factor", s.divergence.velocity_factor)?;
+    Ok(())
+}

@@ -1,0 +1,73 @@
+//! `tdectl run`: one scenario file → summary.json, log.csv and plots in an output directory.
+
+use crate::CliError;
+use std::path::{Path, PathBuf};
+use tdectl_experiments::{load_scenario, run_scenario, ExperimentError, RunOptions, Summary};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The scenario file (TOML; see docs/scenarios.md).
+    scenario: PathBuf,
+    /// Output directory (default runs/<scenario name>/); replaced when the run completes.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override a scenario key, e.g. --set controller.kp=80 --set plant.payload=[] (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Print the summary as JSON instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+pub fn to_cli(e: ExperimentError) -> CliError {
+    CliError { code: if e.is_bad_input() { 2 } else { 1 }, message: e.to_string() }
+}
+
+/// Text lines of a summary.
+pub fn describe(summary: &Summary, out: &Path) -> String {
+    let mut s = format!(
+        "{}: {} on {} — status {}{}\n",
+        summary.scenario,
+        summary.controller,
+        summary.robot,
+        summary.status,
+        summary.status_detail.as_ref().map_or(String::new(), |d| format!(" ({d})"))
+    );
+    s += &format!("  simulated {:.3} s in {:.3} s wall\n", summary.simulated_time, summary.wall_time_s);
+    s += "  coordinate        RMS error       max |error|   (measured; SI units)\n";
+    for (i, c) in summary.coordinates.iter().enumerate() {
+        s += &format!("  {:<14} {:>12.4e}   {:>12.4e}\n", c, summary.rms[i], summary.max_abs[i]);
+    }
+    if let Some(j) = summary.cost.joint {
+        s += &format!("  average cost (3.63): {j:.4}\n");
+    }
+    for (name, c) in &summary.cost.tasks {
+        s += &format!("  average cost (4.36) of {name}: {c:.4}\n");
+    }
+    let v = &summary.violations;
+    s += &format!(
+        "  limit excess (max / time): position {:.3e} / {:.3} s, velocity {:.3e} / {:.3} s, torque {:.3e} / {:.3} s\n",
+        v.position.max_excess, v.position.time_beyond, v.velocity.max_excess, v.velocity.time_beyond,
+        v.torque.max_excess, v.torque.time_beyond
+    );
+    let t = &summary.step_time_us;
+    s += &format!("  controller step: p50 {:.2} µs, p99 {:.2} µs, max {:.2} µs\n", t.p50, t.p99, t.max);
+    s += &format!("  wrote {}\n", out.display());
+    s
+}
+
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let loaded = load_scenario(&args.scenario, &args.set).map_err(to_cli)?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&loaded.name));
+    let summary =
+        run_scenario(&loaded, &RunOptions { out_dir: out.clone(), plots: !args.no_plots }).map_err(to_cli)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary).expect("summary serializes"));
+    } else {
+        print!("{}", describe(&summary, &out));
+    }
+    Ok(())
+}
