@@ -219,7 +219,7 @@ pub fn aba<'d>(
         data.v[i] = vi;
         data.cc[i] = vi.cross_motion(&vj);
         let inertia = model.body_inertia(i);
-        data.ia[i] = inertia.to_matrix();
+        data.ia[i] = *model.body_inertia_matrix(i);
         data.pa[i] = vi.cross_force(&inertia.apply(&vi)).to_vector();
     }
     for &i in model.topological_order().iter().rev() {

@@ -8,6 +8,7 @@
 use crate::error::{ModelError, Result};
 use crate::spatial::{Inertia, Mat3, Motion, Placement, Vec3};
 use crate::urdf::{self, UrdfJointKind, UrdfRobot};
+use nalgebra::Matrix6;
 use std::path::Path;
 
 /// Kind of a movable joint.
@@ -153,6 +154,8 @@ pub struct Model {
     joints: Vec<Joint>,
     /// Body inertias in use: URDF inertia plus attached payloads.
     inertias: Vec<Inertia>,
+    /// The same as 6×6 matrices (ABA's starting articulated inertias).
+    inertia_matrices: Vec<Matrix6<f64>>,
     /// Processing order, parents before children.
     topo: Vec<usize>,
     frames: Vec<Frame>,
@@ -352,10 +355,11 @@ impl Model {
                 placement: link_place[l],
             })
             .collect();
-        let inertias = joints.iter().map(|j| j.urdf_inertia).collect();
+        let inertias: Vec<Inertia> = joints.iter().map(|j| j.urdf_inertia).collect();
         let model = Model {
             name: robot.name.clone(),
             joints,
+            inertia_matrices: inertias.iter().map(Inertia::to_matrix).collect(),
             inertias,
             topo,
             frames,
@@ -416,6 +420,11 @@ impl Model {
     /// Inertia of body `i` in use (URDF inertia plus payloads), in the body frame.
     pub fn body_inertia(&self, i: usize) -> &Inertia {
         &self.inertias[i]
+    }
+
+    /// [`Model::body_inertia`] as a 6×6 matrix on `[linear; angular]` motions.
+    pub fn body_inertia_matrix(&self, i: usize) -> &Matrix6<f64> {
+        &self.inertia_matrices[i]
     }
 
     /// All frames (one per URDF link).
@@ -530,5 +539,6 @@ impl Model {
             }
         }
         self.inertias[body] = total;
+        self.inertia_matrices[body] = total.to_matrix();
     }
 }

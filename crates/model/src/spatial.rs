@@ -22,8 +22,20 @@ pub fn skew(a: &Vec3) -> Mat3 {
 #[inline]
 pub fn axis_angle(axis: &Vec3, angle: f64) -> Mat3 {
     let (s, c) = angle.sin_cos();
-    let k = skew(axis);
-    Mat3::identity() + k * s + k * k * (1.0 - c)
+    let t = 1.0 - c;
+    let (x, y, z) = (axis.x, axis.y, axis.z);
+    // R = c I + s [a]× + (1 − c) a aᵀ, written out.
+    Mat3::new(
+        c + t * x * x,
+        t * x * y - s * z,
+        t * x * z + s * y,
+        t * x * y + s * z,
+        c + t * y * y,
+        t * y * z - s * x,
+        t * x * z - s * y,
+        t * y * z + s * x,
+        c + t * z * z,
+    )
 }
 
 /// Exponential map: the rotation by the rotation vector `w` (axis · angle).
@@ -192,9 +204,11 @@ impl Placement {
         let a1 = r * ab * rt;
         let b1 = r * bb * rt;
         let c1 = r * cb * rt;
+        // P is skew and A' symmetric, so A'P = −(PA')ᵀ and B'ᵀP = −(PB')ᵀ: three products, not five.
         let pa = p * a1;
-        let tr = b1 - a1 * p; // = -A'P + B' (P is skew: (PA')ᵀ = -A'P)
-        let br = c1 + p * b1 - b1.transpose() * p - pa * p;
+        let pb = p * b1;
+        let tr = b1 + pa.transpose(); // = B' − A'P
+        let br = c1 + pb + pb.transpose() - pa * p; // = C' + PB' − B'ᵀP − PA'P
         let mut out = Matrix6::zeros();
         out.fixed_view_mut::<3, 3>(0, 0).copy_from(&a1);
         out.fixed_view_mut::<3, 3>(0, 3).copy_from(&tr);
