@@ -2,11 +2,14 @@
 //! the TDE stability margin ρ(I − M⁻¹M̄) of the dissertation's M̄ over each workspace, and the
 //! speed of the dynamics.
 
+use crate::run::{describe, to_cli};
 use crate::CliError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
+use tdectl_experiments::{parse_scenario, run_scenario, LoadedScenario, RunOptions, Summary};
 use tdectl_model::analysis::tde_spectral_radius;
 use tdectl_model::{aba, crba, frame_jacobian, rnea, robots, Data, Payload};
 
@@ -21,6 +24,34 @@ pub struct Args {
     /// Seed of the random configurations.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Where the example closed-loop runs are written.
+    #[arg(long, default_value = "runs/demo")]
+    out: PathBuf,
+    /// Skip the example closed-loop runs.
+    #[arg(long)]
+    no_runs: bool,
+}
+
+/// The example scenarios, compiled in so the demo runs from any directory.
+const EXAMPLES: [(&str, &str); 3] = [
+    ("planar3-pd-sinusoid", include_str!("../../../scenarios/planar3-pd-sinusoid.toml")),
+    ("planar3-pd-setpoint", include_str!("../../../scenarios/planar3-pd-setpoint.toml")),
+    ("iiwa14-pd-waypoints", include_str!("../../../scenarios/iiwa14-pd-waypoints.toml")),
+];
+
+/// Run the example scenarios; summaries as JSON values.
+fn example_runs(out: &Path) -> Result<Vec<(Summary, PathBuf)>, CliError> {
+    EXAMPLES
+        .iter()
+        .map(|(name, text)| {
+            let scenario = parse_scenario(text, &[], &format!("scenarios/{name}.toml")).map_err(to_cli)?;
+            let loaded = LoadedScenario { scenario, name: name.to_string(), base_dir: PathBuf::from(".") };
+            let dir = out.join(name);
+            let summary =
+                run_scenario(&loaded, &RunOptions { out_dir: dir.clone(), plots: true }).map_err(to_cli)?;
+            Ok((summary, dir))
+        })
+        .collect()
 }
 
 /// (label, M̄ diagonal) choices of the dissertation for each robot.
@@ -135,12 +166,21 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         return Err(CliError::input("--samples 0: need at least one configuration"));
     }
     let reports = robots::BUILTIN.iter().map(|r| robot_report(r, args)).collect::<Result<Vec<_>, _>>()?;
+    let runs = if args.no_runs { Vec::new() } else { example_runs(&args.out)? };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&json!({ "robots": reports })).expect("finite"));
+        let runs: Vec<Value> = runs
+            .iter()
+            .map(|(s, d)| json!({"dir": d, "summary": serde_json::to_value(s).expect("summary")}))
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({ "robots": reports, "runs": runs })).expect("finite")
+        );
         return Ok(());
     }
     println!("tdectl demo — the reproduction of the dissertation (`tdectl reproduce`) is not built yet;");
-    println!("this shows the robot models it will run on.\n");
+    println!("this shows the robot models it will run on and closed-loop runs of the simulator with a");
+    println!("PD test controller (the dissertation's controllers are not built yet either).\n");
     for r in &reports {
         println!(
             "== {} ({} DoF, tool frame '{}', moving mass {:.2} kg)",
@@ -192,6 +232,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             tm["aba_ns"].as_f64().unwrap(),
             tm["frame_jacobian_ns"].as_f64().unwrap()
         );
+    }
+    for (summary, dir) in &runs {
+        print!("{}", describe(summary, dir));
     }
     Ok(())
 }

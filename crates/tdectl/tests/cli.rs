@@ -151,7 +151,8 @@ fn bad_input_exits_2_naming_the_field_and_value() {
 
 #[test]
 fn demo_json_reports_every_builtin_robot() {
-    let out = tdectl(&["demo", "--json", "--samples", "50"]);
+    let dir = scratch("demo");
+    let out = tdectl(&["demo", "--json", "--samples", "50", "--out", dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let robots: Vec<&str> =
@@ -160,6 +161,10 @@ fn demo_json_reports_every_builtin_robot() {
     let planar = &v["robots"][0];
     assert_eq!(planar["dof"], 3);
     assert!(planar["tde_condition"].as_array().unwrap().iter().all(|t| t["stable"] == true));
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 3);
+    assert!(runs.iter().all(|r| r["summary"]["status"] == "ok"), "{runs:?}");
+    assert!(dir.join("planar3-pd-sinusoid/tracking_errors.png").is_file());
 }
 
 fn scratch(name: &str) -> PathBuf {
