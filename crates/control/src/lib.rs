@@ -7,9 +7,17 @@
 
 #![warn(missing_docs)]
 
+pub mod abs;
+pub mod aismc;
+pub mod asmc;
+mod common;
+pub mod computed_torque;
 mod error;
+pub mod ibs;
 mod interface;
 pub mod pd;
+pub mod riccati;
+pub mod tde;
 
 pub use error::{ControlError, ControlResult};
 pub use interface::{Controller, JointTarget, Measurement, ReferenceSample, TaskKind, TaskTarget};

@@ -2,6 +2,7 @@
 //!
 //! Not from the dissertation: the simplest controller, used to test the simulator and runner.
 
+use crate::common::check_positive;
 use crate::error::{ControlError, ControlResult};
 use crate::interface::{Controller, Measurement, ReferenceSample};
 use nalgebra::DVector;
@@ -24,37 +25,12 @@ pub struct Pd {
     tau: DVector<f64>,
 }
 
-fn check_gains(field: &str, x: &[f64], n: usize, allow_zero: bool) -> ControlResult<()> {
-    if x.len() != n {
-        return Err(ControlError::Parameter {
-            field: field.to_string(),
-            value: format!("{x:?}"),
-            reason: format!("needs {n} entries, one per joint"),
-        });
-    }
-    for (i, &v) in x.iter().enumerate() {
-        let ok = v.is_finite() && (v > 0.0 || (allow_zero && v == 0.0));
-        if !ok {
-            return Err(ControlError::Parameter {
-                field: format!("{field}[{i}]"),
-                value: format!("{v}"),
-                reason: if allow_zero {
-                    "must be finite and ≥ 0".into()
-                } else {
-                    "must be finite and > 0".into()
-                },
-            });
-        }
-    }
-    Ok(())
-}
-
 impl Pd {
     /// Build for `n` joints; checks every parameter.
     pub fn new(config: PdConfig, n: usize) -> ControlResult<Self> {
-        check_gains("kp", &config.kp, n, false)?;
-        check_gains("kd", &config.kd, n, true)?;
-        check_gains("torque_limit", &config.torque_limit, n, false)?;
+        check_positive("kp", &config.kp, n, false)?;
+        check_positive("kd", &config.kd, n, true)?;
+        check_positive("torque_limit", &config.torque_limit, n, false)?;
         Ok(Self { config, tau: DVector::zeros(n) })
     }
 }

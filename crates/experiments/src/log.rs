@@ -132,6 +132,34 @@ impl RunLog {
         self.truncate(0);
     }
 
+    /// Reads a log written by [`write_csv`](Self::write_csv) (header of plain names, numeric
+    /// cells); errors name the file, line and column.
+    pub fn read_csv(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut lines = text.lines();
+        let header = lines.next().ok_or_else(|| format!("{}: empty file", path.display()))?;
+        let columns: Vec<String> = header.split(',').map(|c| c.trim_matches('"').to_string()).collect();
+        let mut log = Self::try_new(columns.clone(), 0).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut row = Vec::with_capacity(columns.len());
+        for (k, line) in lines.enumerate() {
+            row.clear();
+            for (j, cell) in line.split(',').enumerate() {
+                let v: f64 = cell.trim().parse().map_err(|_| {
+                    format!(
+                        "{}: line {}, column {} ({}): '{cell}' is not a number",
+                        path.display(),
+                        k + 2,
+                        j + 1,
+                        columns.get(j).map_or("?", |c| c.as_str())
+                    )
+                })?;
+                row.push(v);
+            }
+            log.push_row(&row).map_err(|e| format!("{}: line {}: {e}", path.display(), k + 2))?;
+        }
+        Ok(log)
+    }
+
     /// Writes the log as CSV (see the module documentation for the format) to `path`, atomically:
     /// through a temporary file in the same directory, renamed onto `path` once complete.
     pub fn write_csv(&self, path: &Path) -> Result<(), LogError> {

@@ -7,10 +7,17 @@ use crate::error::{ExperimentError, ExperimentResult};
 use crate::log::{write_atomically, RunLog};
 use crate::metrics::{ErrorStats, JointCost, StepTimes, TaskCost, Violation};
 use crate::plot::{plot_panels, plot_xy, Panel, Series};
-use crate::scenario::{ControllerSpec, DisturbanceSpec, FrictionSpec, LoadedScenario, Scenario};
+use crate::scenario::{
+    AsmcSpec, ControllerSpec, DisturbanceSpec, FrictionSpec, LoadedScenario, ScalarOrVec, Scenario,
+};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use tdectl_control::abs::{nominal_model, Abs, AbsConfig};
+use tdectl_control::aismc::{Aismc, AismcConfig, Barrier};
+use tdectl_control::asmc::{Asmc, AsmcConfig};
+use tdectl_control::computed_torque::{ComputedTorque, ComputedTorqueConfig};
+use tdectl_control::ibs::{Ibs, IbsConfig, TdcConfig};
 use tdectl_control::pd::{Pd, PdConfig};
 use tdectl_control::{Controller, TaskKind};
 use tdectl_model::spatial::{rotation_exp, rotation_log, Vec3};
@@ -338,8 +345,163 @@ fn limits(s: &Scenario, model: &Model) -> ExperimentResult<Limits> {
     Ok((position, velocity, torque))
 }
 
-fn controller(s: &Scenario, n: usize, torque_limit: &[f64]) -> ExperimentResult<Box<dyn Controller>> {
+/// `g_bar` from the scenario, or the dissertation's for its robots.
+fn g_bar(spec: &Option<ScalarOrVec>, s: &Scenario, n: usize) -> ExperimentResult<Vec<f64>> {
+    if let Some(g) = spec {
+        return g.expand("controller.g_bar", n);
+    }
+    match (s.robot.as_str(), n) {
+        ("planar3" | "planar3_vertical", 3) => Ok(vec![14.0, 32.0, 80.0]),
+        ("iiwa14", 7) => {
+            Ok([0.1, 0.21, 0.033, 0.042, 0.001, 0.001, 0.0003].iter().map(|m| 1.0 / m).collect())
+        }
+        _ => Err(ExperimentError::Scenario {
+            key: "controller.g_bar".into(),
+            value: "(missing)".into(),
+            reason: format!("no dissertation default for robot '{}': give ḡ = M̄⁻¹ per joint", s.robot),
+        }),
+    }
+}
+
+fn or_default(spec: &Option<ScalarOrVec>, key: &str, n: usize, default: f64) -> ExperimentResult<Vec<f64>> {
+    match spec {
+        Some(v) => v.expand(key, n),
+        None => Ok(vec![default; n]),
+    }
+}
+
+fn asmc(spec: &AsmcSpec, d: AsmcConfig, s: &Scenario, n: usize) -> ExperimentResult<Box<dyn Controller>> {
+    let pick = |v: &Option<ScalarOrVec>, key: &str, default: &[f64]| -> ExperimentResult<Vec<f64>> {
+        match v {
+            Some(v) => v.expand(key, n),
+            None if default.len() == n => Ok(default.to_vec()),
+            None => Ok(vec![default[0]; n]),
+        }
+    };
+    Ok(Box::new(Asmc::new(AsmcConfig {
+        g_bar: g_bar(&spec.g_bar, s, n)?,
+        kp: pick(&spec.kp, "controller.kp", &d.kp)?,
+        kd: pick(&spec.kd, "controller.kd", &d.kd)?,
+        alpha: pick(&spec.alpha, "controller.alpha", &d.alpha)?,
+        phi: pick(&spec.phi, "controller.phi", &d.phi)?,
+        setting_bound: pick(&spec.setting_bound, "controller.setting_bound", &d.setting_bound)?,
+        k0: vec![d.k_min; n],
+        sample_time: s.sample_time,
+        ..d
+    })?))
+}
+
+fn controller(s: &Scenario, model: &Model, torque_limit: &[f64]) -> ExperimentResult<Box<dyn Controller>> {
+    let n = model.nv();
     Ok(match &s.controller {
+        ControllerSpec::Asmc(spec) => asmc(spec, AsmcConfig::chapter2(torque_limit.to_vec()), s, n)?,
+        ControllerSpec::Tsmc(spec) => asmc(spec, AsmcConfig::chapter3(torque_limit.to_vec()), s, n)?,
+        ControllerSpec::Abs { k1, k2, gamma } => {
+            let d = AbsConfig::dissertation(torque_limit.to_vec());
+            let gamma = match gamma {
+                Some(ScalarOrVec::Scalar(g)) => vec![*g; 3 * n],
+                Some(ScalarOrVec::Vec(v)) if v.len() == 3 * n => v.clone(),
+                Some(ScalarOrVec::Vec(v)) => {
+                    return Err(ExperimentError::Scenario {
+                        key: "controller.gamma".into(),
+                        value: format!("{v:?}"),
+                        reason: format!("needs {} entries (3 per joint) or a single number", 3 * n),
+                    })
+                }
+                None => d.gamma.clone(),
+            };
+            let cfg = AbsConfig {
+                k1: or_default(k1, "controller.k1", n, 8.0)?,
+                k2: or_default(k2, "controller.k2", n, 8.0)?,
+                gamma,
+                sample_time: s.sample_time,
+                ..d
+            };
+            Box::new(Abs::new(nominal_model(model)?, cfg)?)
+        }
+        ControllerSpec::ComputedTorque { kp, kd, model: which } => {
+            let m = match which.as_deref() {
+                None | Some("nominal") => nominal_model(model)?,
+                Some("exact") => model.clone(),
+                Some(other) => {
+                    return Err(ExperimentError::Scenario {
+                        key: "controller.model".into(),
+                        value: format!("\"{other}\""),
+                        reason: "expected \"nominal\" or \"exact\"".into(),
+                    })
+                }
+            };
+            Box::new(ComputedTorque::new(
+                m,
+                ComputedTorqueConfig {
+                    kp: or_default(kp, "controller.kp", n, 64.0)?,
+                    kd: or_default(kd, "controller.kd", n, 16.0)?,
+                    torque_limit: torque_limit.to_vec(),
+                },
+            )?)
+        }
+        ControllerSpec::Ibs { g_bar: g, k1, k2 } => Box::new(Ibs::new(IbsConfig {
+            g_bar: g_bar(g, s, n)?,
+            k1: or_default(k1, "controller.k1", n, 8.0)?,
+            k2: or_default(k2, "controller.k2", n, 8.0)?,
+            torque_limit: torque_limit.to_vec(),
+        })?),
+        ControllerSpec::Tdc { g_bar: g, kp, kd } => Box::new(Ibs::tdc(TdcConfig {
+            g_bar: g_bar(g, s, n)?,
+            kp: or_default(kp, "controller.kp", n, 64.0)?,
+            kd: or_default(kd, "controller.kd", n, 16.0)?,
+            torque_limit: torque_limit.to_vec(),
+        })?),
+        ControllerSpec::Aismc {
+            g_bar: g,
+            k1,
+            k2,
+            q_weight,
+            r_weight,
+            lqr,
+            b,
+            setting_bound,
+            phi,
+            varsigma,
+            iota,
+            r0,
+            barrier,
+        } => {
+            let d = AismcConfig::dissertation(s.sample_time, torque_limit.to_vec());
+            let barrier = match barrier.as_deref() {
+                None | Some("proposed") => Barrier::Proposed,
+                Some("psdbf88") => Barrier::Obeng,
+                Some(other) => {
+                    return Err(ExperimentError::Scenario {
+                        key: "controller.barrier".into(),
+                        value: format!("\"{other}\""),
+                        reason: "expected \"proposed\" or \"psdbf88\"".into(),
+                    })
+                }
+            };
+            let setting_bound = match setting_bound {
+                Some(v) => v.expand("controller.setting_bound", n)?,
+                None if n == 3 => d.setting_bound.clone(),
+                None => vec![0.001; n],
+            };
+            Box::new(Aismc::new(AismcConfig {
+                g_bar: g_bar(g, s, n)?,
+                k1: or_default(k1, "controller.k1", n, 8.0)?,
+                k2: or_default(k2, "controller.k2", n, 8.0)?,
+                q_weight: q_weight.unwrap_or(d.q_weight),
+                r_weight: r_weight.unwrap_or(d.r_weight),
+                lqr: lqr.unwrap_or(true),
+                b: b.unwrap_or(d.b),
+                setting_bound,
+                phi: phi.unwrap_or(d.phi),
+                varsigma: varsigma.unwrap_or(d.varsigma),
+                iota: iota.unwrap_or(d.iota),
+                r0: r0.unwrap_or(d.r0),
+                barrier,
+                sample_time: s.sample_time,
+                torque_limit: torque_limit.to_vec(),
+            })?)
+        }
         ControllerSpec::Pd { kp, kd } => Box::new(Pd::new(
             PdConfig {
                 kp: kp.expand("controller.kp", n)?,
@@ -375,7 +537,7 @@ fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
     };
     let plant = Plant::new(model.clone(), plant_settings, &q0)?;
     let limits = limits(s, &model)?;
-    let ctrl = controller(s, n, &limits.2)?;
+    let ctrl = controller(s, &model, &limits.2)?;
     let controller_name = ctrl.name().to_string();
     let diag_names = ctrl.diagnostic_names();
     let template = reference.template();
@@ -582,7 +744,7 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
         step_time_us: StepTimes::from_ns(&mut times),
         wall_time_s,
     };
-    write_outputs(&summary, &log, &template, opts)?;
+    write_outputs(&summary, &log, &template, &diag_names, opts)?;
     Ok(summary)
 }
 
@@ -591,6 +753,7 @@ fn write_outputs(
     summary: &Summary,
     log: &RunLog,
     template: &tdectl_control::ReferenceSample,
+    diagnostics: &[String],
     opts: &RunOptions,
 ) -> ExperimentResult<()> {
     let out = &opts.out_dir;
@@ -610,6 +773,7 @@ fn write_outputs(
         log.write_csv(&tmp.join("log.csv")).map_err(|e| ExperimentError::Output(e.to_string()))?;
         if opts.plots {
             write_plots(summary, log, template, &tmp)?;
+            write_diagnostics_plot(summary, log, diagnostics, &tmp)?;
         }
         if out.exists() {
             std::fs::remove_dir_all(out)
@@ -623,6 +787,40 @@ fn write_outputs(
         let _ = std::fs::remove_dir_all(&tmp);
     }
     result
+}
+
+/// The controller's diagnostics, one panel per name stem (`s0, s1, s2` → one panel `s`).
+fn write_diagnostics_plot(
+    summary: &Summary,
+    log: &RunLog,
+    names: &[String],
+    dir: &Path,
+) -> ExperimentResult<()> {
+    if names.is_empty() {
+        return Ok(());
+    }
+    let mut stems: Vec<&str> = Vec::new();
+    for n in names {
+        let stem = n.trim_end_matches(|c: char| c.is_ascii_digit());
+        if !stems.contains(&stem) {
+            stems.push(stem);
+        }
+    }
+    let panels: Vec<Panel> = stems
+        .iter()
+        .map(|stem| Panel {
+            y_label: stem,
+            series: names
+                .iter()
+                .filter(|n| n.trim_end_matches(|c: char| c.is_ascii_digit()) == *stem)
+                .filter_map(|n| log.column(n).map(|v| Series { name: n, values: v }))
+                .collect(),
+        })
+        .collect();
+    let t = log.column("t").unwrap_or(&[]);
+    let title = format!("{} — {}: controller diagnostics", summary.scenario, summary.controller);
+    plot_panels(&dir.join("diagnostics.png"), &title, t, &panels)
+        .map_err(|e| ExperimentError::Output(e.to_string()))
 }
 
 fn write_plots(

@@ -339,7 +339,8 @@ pub enum ReferenceSpec {
     Rt4,
 }
 
-/// The controller and its parameters.
+/// The controller and its parameters. Omitted parameters take the dissertation's values
+/// (ḡ: Sec. 2.4.1 for planar3, Sec. 4.6's M̄⁻¹ for iiwa14; other robots must give `g_bar`).
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ControllerSpec {
@@ -350,6 +351,124 @@ pub enum ControllerSpec {
         /// K_D per joint (or one for all), N·m·s/rad.
         kd: ScalarOrVec,
     },
+    /// IBS (2.1)–(2.3).
+    Ibs {
+        /// ḡ = M̄⁻¹.
+        #[serde(default)]
+        g_bar: Option<ScalarOrVec>,
+        /// k₁ (8).
+        #[serde(default)]
+        k1: Option<ScalarOrVec>,
+        /// k₂ (8).
+        #[serde(default)]
+        k2: Option<ScalarOrVec>,
+    },
+    /// TDC: IBS written with K_P, K_D (Remark 2).
+    Tdc {
+        /// ḡ = M̄⁻¹.
+        #[serde(default)]
+        g_bar: Option<ScalarOrVec>,
+        /// K_P (64).
+        #[serde(default)]
+        kp: Option<ScalarOrVec>,
+        /// K_D (16).
+        #[serde(default)]
+        kd: Option<ScalarOrVec>,
+    },
+    /// AISMC (2.19)–(2.31).
+    Aismc {
+        /// ḡ = M̄⁻¹.
+        #[serde(default)]
+        g_bar: Option<ScalarOrVec>,
+        /// k₁ (8).
+        #[serde(default)]
+        k1: Option<ScalarOrVec>,
+        /// k₂ (8).
+        #[serde(default)]
+        k2: Option<ScalarOrVec>,
+        /// Q = q_weight·I (20).
+        #[serde(default)]
+        q_weight: Option<f64>,
+        /// R = r_weight·I (1).
+        #[serde(default)]
+        r_weight: Option<f64>,
+        /// With the LQR term (true).
+        #[serde(default)]
+        lqr: Option<bool>,
+        /// b (10/11).
+        #[serde(default)]
+        b: Option<f64>,
+        /// Setting bounds ϖ ([0.002, 0.001, 0.001]).
+        #[serde(default)]
+        setting_bound: Option<ScalarOrVec>,
+        /// ϕ (50).
+        #[serde(default)]
+        phi: Option<f64>,
+        /// ς (1e-5).
+        #[serde(default)]
+        varsigma: Option<f64>,
+        /// ι (1e-5).
+        #[serde(default)]
+        iota: Option<f64>,
+        /// r(0) (0).
+        #[serde(default)]
+        r0: Option<f64>,
+        /// `"proposed"` (2.27)–(2.30) or `"psdbf88"` (reference [88]'s barrier as the gain).
+        #[serde(default)]
+        barrier: Option<String>,
+    },
+    /// ASMC: TDC + adaptive SMC of reference [29] with the Ch. 2 values (ϕ = 2.5e3).
+    Asmc(AsmcSpec),
+    /// TSMC: the same controller with the Ch. 3 values (ϕ = 2.5e4).
+    Tsmc(AsmcSpec),
+    /// ABS: adaptive backstepping of reference [72] on the nominal model.
+    Abs {
+        /// k₁ (8).
+        #[serde(default)]
+        k1: Option<ScalarOrVec>,
+        /// k₂ (8).
+        #[serde(default)]
+        k2: Option<ScalarOrVec>,
+        /// Adaptation gain Γ diagonal, one value or 3n (0.5).
+        #[serde(default)]
+        gamma: Option<ScalarOrVec>,
+    },
+    /// Computed torque on the nominal model (not in the dissertation).
+    ComputedTorque {
+        /// K_P (64).
+        #[serde(default)]
+        kp: Option<ScalarOrVec>,
+        /// K_D (16).
+        #[serde(default)]
+        kd: Option<ScalarOrVec>,
+        /// `"nominal"` (DESIGN.md's identified model, default) or `"exact"` (the plant's model).
+        #[serde(default)]
+        model: Option<String>,
+    },
+}
+
+/// Parameters of ASMC/TSMC (omitted: the chapter's values).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AsmcSpec {
+    /// ḡ = M̄⁻¹.
+    #[serde(default)]
+    pub g_bar: Option<ScalarOrVec>,
+    /// K_P (64).
+    #[serde(default)]
+    pub kp: Option<ScalarOrVec>,
+    /// K_D (16).
+    #[serde(default)]
+    pub kd: Option<ScalarOrVec>,
+    /// α (50).
+    #[serde(default)]
+    pub alpha: Option<ScalarOrVec>,
+    /// ϕ (2.5e3 for ASMC, 2.5e4 for TSMC).
+    #[serde(default)]
+    pub phi: Option<ScalarOrVec>,
+    /// ε ([0.002, 0.001, 0.001]).
+    #[serde(default)]
+    pub setting_bound: Option<ScalarOrVec>,
 }
 
 /// Limits given to constrained controllers and checked in the summary.

@@ -49,13 +49,63 @@ fn err(text: &str, overrides: &[&str]) -> String {
 }
 
 #[test]
-fn every_example_scenario_parses() {
-    for entry in std::fs::read_dir(root().join("scenarios")).unwrap() {
-        let p = entry.unwrap().path();
-        if p.extension().is_some_and(|e| e == "toml") {
-            load_scenario(&p, &[]).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+fn every_example_scenario_builds() {
+    let mut seen = 0;
+    for dir in ["scenarios", "scenarios/ch2"] {
+        for entry in std::fs::read_dir(root().join(dir)).unwrap() {
+            let p = entry.unwrap().path();
+            if p.extension().is_some_and(|e| e == "toml") {
+                let loaded = load_scenario(&p, &[]).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                check_scenario(&loaded).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                seen += 1;
+            }
         }
     }
+    assert!(seen >= 11, "{seen} scenarios");
+}
+
+#[test]
+fn every_controller_kind_runs_from_a_scenario() {
+    let dir = scratch("kinds");
+    for (kind, extra) in [
+        ("ibs", ""),
+        ("tdc", ""),
+        ("aismc", ""),
+        ("aismc", ", lqr = false"),
+        ("aismc", ", barrier = \"psdbf88\", setting_bound = 0.02"),
+        ("asmc", ""),
+        ("tsmc", ""),
+        ("abs", ""),
+        ("computed_torque", ""),
+        ("computed_torque", ", model = \"exact\""),
+    ] {
+        let over = format!("controller={{kind = \"{kind}\"{extra}}}");
+        let s = run_text(SETPOINT, &[over.as_str(), "duration=0.5"], &dir.join(kind), false);
+        assert_eq!(s.status, "ok", "{kind}{extra}");
+        assert!(s.rms.iter().all(|r| r.is_finite()));
+    }
+    for (over, needles) in [
+        ("controller={kind = \"aismc\", barrier = \"magic\"}", vec!["controller.barrier", "magic"]),
+        ("controller={kind = \"aismc\", b = 1.5}", vec!["b", "1.5"]),
+        ("controller={kind = \"ibs\", g_bar = [1.0, 2.0]}", vec!["controller.g_bar"]),
+        ("controller={kind = \"abs\", gamma = [1.0, 2.0]}", vec!["controller.gamma", "9"]),
+        ("controller={kind = \"computed_torque\", model = \"true\"}", vec!["controller.model"]),
+        ("controller={kind = \"asmc\", phi = -1.0}", vec!["phi", "-1"]),
+        ("controller={kind = \"ibs\", k1 = 0.0}", vec!["k1[0]", "0"]),
+    ] {
+        let e = err(SETPOINT, &[over]);
+        for n in needles {
+            assert!(e.contains(n), "--set {over}: '{n}' not in: {e}");
+        }
+    }
+    // A URDF robot has no dissertation ḡ: it must be given.
+    let tree = root().join("crates/model/tests/data/tree.urdf");
+    let text = format!(
+        "robot = \"{}\"\nduration = 0.1\ninitial_q = [0, 0, 0, 0, 0, 0, 0]\n[reference]\nkind = \"set_point\"\nq = [0, 0, 0, 0, 0, 0, 0]\n[controller]\nkind = \"ibs\"\n",
+        tree.display()
+    );
+    let e = err(&text, &[]);
+    assert!(e.contains("controller.g_bar") && e.contains("no dissertation default"), "{e}");
 }
 
 #[test]

@@ -25,5 +25,13 @@ mod tests {
         assert!((tde_spectral_radius(&m, &[1.0]) - 0.5).abs() < 1e-15);
         assert!((tde_spectral_radius(&m, &[5.0]) - 1.5).abs() < 1e-15);
         assert_eq!(tde_spectral_radius(&DMatrix::zeros(1, 1), &[1.0]), f64::INFINITY);
+        // A full 2×2 case against its closed-form eigenvalues.
+        let m = DMatrix::from_row_slice(2, 2, &[2.0, 0.5, 0.5, 1.0]);
+        let a = DMatrix::identity(2, 2)
+            - m.clone().try_inverse().unwrap() * DMatrix::from_diagonal(&DVector::from_vec(vec![0.5, 0.8]));
+        let (tr, det): (f64, f64) = (a.trace(), a.determinant());
+        let disc = (tr * tr / 4.0 - det).sqrt();
+        let expect = (tr / 2.0 + disc).abs().max((tr / 2.0 - disc).abs());
+        assert!((tde_spectral_radius(&m, &[0.5, 0.8]) - expect).abs() < 1e-14);
     }
 }

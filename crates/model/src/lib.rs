@@ -26,6 +26,7 @@ mod dynamics;
 mod error;
 mod kinematics;
 mod model;
+pub mod regressor;
 pub mod robots;
 pub mod spatial;
 pub mod urdf;

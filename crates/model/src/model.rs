@@ -528,6 +528,76 @@ impl Model {
         self.payloads.iter().enumerate().filter_map(|(i, p)| p.as_ref().map(|(f, pl)| (PayloadId(i), *f, pl)))
     }
 
+    /// A copy with every body's URDF inertia (mass, first moment, rotational inertia) scaled by
+    /// `inertia`, rotor inertia by `armature`, viscous friction by `viscous` and Coulomb friction
+    /// by `coulomb`, and no payloads: an "identified" model with systematic errors, as given to
+    /// model-based baselines (DESIGN.md: 0.85, 0.8, 0.5, 0).
+    pub fn scaled(&self, inertia: f64, armature: f64, viscous: f64, coulomb: f64) -> Result<Model> {
+        for (field, v) in
+            [("inertia", inertia), ("armature", armature), ("viscous", viscous), ("coulomb", coulomb)]
+        {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ModelError::Payload {
+                    field,
+                    value: format!("{v}"),
+                    reason: "a model scale factor must be finite and ≥ 0".into(),
+                });
+            }
+        }
+        let mut m = self.clone();
+        m.payloads.clear();
+        for (b, j) in m.joints.iter_mut().enumerate() {
+            let i = &mut j.urdf_inertia;
+            i.mass *= inertia;
+            i.first_moment *= inertia;
+            i.rotational *= inertia;
+            j.armature *= armature;
+            j.damping *= viscous;
+            j.friction *= coulomb;
+            m.inertias[b] = *i;
+            m.inertia_matrices[b] = i.to_matrix();
+        }
+        Ok(m)
+    }
+
+    /// Replace body `i`'s URDF inertia (payloads stay attached on top). For regressors and
+    /// identification; the inertia is not checked for physical consistency.
+    pub fn set_body_inertia(&mut self, i: usize, inertia: Inertia) -> Result<()> {
+        if i >= self.joints.len() {
+            return Err(ModelError::Payload {
+                field: "body",
+                value: format!("{i}"),
+                reason: format!("the model has {} bodies", self.joints.len()),
+            });
+        }
+        let finite = inertia.mass.is_finite()
+            && inertia.first_moment.iter().all(|x| x.is_finite())
+            && inertia.rotational.iter().all(|x| x.is_finite());
+        if !finite {
+            return Err(ModelError::Payload {
+                field: "inertia",
+                value: format!("{inertia:?}"),
+                reason: "must be finite".into(),
+            });
+        }
+        self.joints[i].urdf_inertia = inertia;
+        self.refresh_inertia(i);
+        Ok(())
+    }
+
+    /// Set joint `i`'s rotor inertia (≥ 0).
+    pub fn set_armature(&mut self, i: usize, armature: f64) -> Result<()> {
+        if i >= self.joints.len() || !(armature.is_finite() && armature >= 0.0) {
+            return Err(ModelError::Payload {
+                field: "armature",
+                value: format!("joint {i}: {armature}"),
+                reason: "needs an existing joint and a finite value ≥ 0".into(),
+            });
+        }
+        self.joints[i].armature = armature;
+        Ok(())
+    }
+
     /// Recompute a body's inertia from its URDF inertia and its payloads (no drift from
     /// repeated attach/detach).
     fn refresh_inertia(&mut self, body: usize) {

@@ -221,3 +221,23 @@ fn gravity_is_configurable() {
     let expect_j1 = 9.81 * (1.0 * 0.15 + 0.8 * 0.45 + 0.5 * 0.75);
     assert!((g[0] - expect_j1).abs() < 1e-12, "g1 = {} vs {expect_j1}", g[0]);
 }
+
+#[test]
+fn scaled_model_scales_the_dynamics() {
+    let model = robots::load("planar3").unwrap();
+    let nominal = model.scaled(0.85, 0.8, 0.5, 0.0).unwrap();
+    let q = [0.3, -0.7, 1.1];
+    let m = mass_matrix(&model, &mut Data::new(&model), &q);
+    let mn = mass_matrix(&nominal, &mut Data::new(&nominal), &q);
+    let arm = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![0.04, 0.03, 0.02]));
+    // Body part × 0.85, rotor part × 0.8.
+    assert!(((&m - &arm) * 0.85 + &arm * 0.8 - mn).abs().max() < 1e-14);
+    assert_eq!(nominal.joints()[0].damping, 0.75);
+    assert_eq!(nominal.joints()[0].friction, 0.0);
+    assert!(model.scaled(-1.0, 1.0, 1.0, 1.0).is_err());
+    let mut edited = model.clone();
+    edited.set_body_inertia(2, Inertia::zero()).unwrap();
+    edited.set_armature(2, 1.0).unwrap();
+    assert!(edited.set_body_inertia(3, Inertia::zero()).is_err());
+    assert_eq!(edited.body_inertia(2).mass, 0.0);
+}

@@ -2,6 +2,7 @@
 //!
 //! Exit codes: 0 success, 2 bad input (the message names the field and value), 1 other failure.
 
+mod compare;
 mod demo;
 mod inspect;
 mod run;
@@ -28,6 +29,8 @@ enum Command {
     Run(run::Args),
     /// Run several scenarios and parameter variations in parallel into one table.
     Sweep(sweep::Args),
+    /// Overlay the same log columns of several runs in one PNG.
+    Compare(compare::Args),
 }
 
 /// An error for the user, with the exit code it maps to.
@@ -66,6 +69,7 @@ fn main() -> ExitCode {
         Command::Demo(a) => demo::run(&a),
         Command::Run(a) => run::run(&a),
         Command::Sweep(a) => sweep::run(&a),
+        Command::Compare(a) => compare::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
