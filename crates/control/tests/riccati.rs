@@ -1,7 +1,5 @@
 //! The Riccati solvers against SciPy (tests/fixtures/riccati.json, written by
 //! tools/gen_riccati_fixtures.py), by hand, and on bad input.
-//!
-//! The fixture is read with a small JSON reader below (this crate has no serde dependency).
 
 use nalgebra::DMatrix;
 use std::collections::BTreeMap;
@@ -10,161 +8,43 @@ use tdectl_control::riccati::{
     MAX_STATES,
 };
 
-// ----------------------------------------------------------------------------- JSON reader
+// ----------------------------------------------------------------------------- fixture access
 
-#[derive(Debug)]
-enum Json {
-    Null,
-    Bool,
-    Num(f64),
-    Str(String),
-    Arr(Vec<Json>),
-    Obj(Vec<(String, Json)>),
+use serde_json::Value as Json;
+
+/// Typed access to the fixture's JSON (panics name the missing key: it is test data).
+trait Fixture {
+    fn key(&self, key: &str) -> &Json;
+    fn str(&self) -> &str;
+    fn arr(&self) -> &[Json];
+    fn num(&self) -> f64;
+    fn matrix(&self) -> DMatrix<f64>;
 }
 
-impl Json {
-    fn get(&self, key: &str) -> &Json {
-        match self {
-            Json::Obj(kv) => &kv.iter().find(|(k, _)| k == key).unwrap_or_else(|| panic!("no key {key}")).1,
-            _ => panic!("not an object looking for {key}"),
-        }
+impl Fixture for Json {
+    fn key(&self, key: &str) -> &Json {
+        self.as_object().and_then(|o| o.get(key)).unwrap_or_else(|| panic!("no key {key}"))
     }
     fn str(&self) -> &str {
-        match self {
-            Json::Str(s) => s,
-            other => panic!("not a string: {other:?}"),
-        }
+        self.as_str().unwrap_or_else(|| panic!("not a string: {self}"))
     }
     fn arr(&self) -> &[Json] {
-        match self {
-            Json::Arr(a) => a,
-            other => panic!("not an array: {other:?}"),
-        }
+        self.as_array().unwrap_or_else(|| panic!("not an array: {self}"))
     }
     fn num(&self) -> f64 {
-        match self {
-            Json::Num(x) => *x,
-            other => panic!("not a number: {other:?}"),
-        }
+        self.as_f64().unwrap_or_else(|| panic!("not a number: {self}"))
     }
     fn matrix(&self) -> DMatrix<f64> {
         let rows: Vec<Vec<f64>> =
-            self.arr().iter().map(|r| r.arr().iter().map(Json::num).collect()).collect();
+            self.arr().iter().map(|r| r.arr().iter().map(Fixture::num).collect()).collect();
         let (nr, nc) = (rows.len(), rows.first().map_or(0, Vec::len));
         assert!(rows.iter().all(|r| r.len() == nc), "ragged matrix");
         DMatrix::from_fn(nr, nc, |i, j| rows[i][j])
     }
 }
 
-struct Reader<'a> {
-    s: &'a [u8],
-    i: usize,
-}
-
-impl Reader<'_> {
-    fn ws(&mut self) {
-        while self.i < self.s.len() && self.s[self.i].is_ascii_whitespace() {
-            self.i += 1;
-        }
-    }
-    fn eat(&mut self, c: u8) {
-        self.ws();
-        assert_eq!(self.s[self.i], c, "JSON: expected '{}' at byte {}", c as char, self.i);
-        self.i += 1;
-    }
-    fn peek(&mut self) -> u8 {
-        self.ws();
-        self.s[self.i]
-    }
-    fn value(&mut self) -> Json {
-        match self.peek() {
-            b'{' => {
-                self.eat(b'{');
-                let mut kv = Vec::new();
-                if self.peek() == b'}' {
-                    self.i += 1;
-                    return Json::Obj(kv);
-                }
-                loop {
-                    let k = self.string();
-                    self.eat(b':');
-                    kv.push((k, self.value()));
-                    match self.peek() {
-                        b',' => self.i += 1,
-                        _ => {
-                            self.eat(b'}');
-                            return Json::Obj(kv);
-                        }
-                    }
-                }
-            }
-            b'[' => {
-                self.eat(b'[');
-                let mut v = Vec::new();
-                if self.peek() == b']' {
-                    self.i += 1;
-                    return Json::Arr(v);
-                }
-                loop {
-                    v.push(self.value());
-                    match self.peek() {
-                        b',' => self.i += 1,
-                        _ => {
-                            self.eat(b']');
-                            return Json::Arr(v);
-                        }
-                    }
-                }
-            }
-            b'"' => Json::Str(self.string()),
-            b't' => self.word("true", Json::Bool),
-            b'f' => self.word("false", Json::Bool),
-            b'n' => self.word("null", Json::Null),
-            _ => {
-                let start = self.i;
-                while self.i < self.s.len() && b"+-.eE0123456789".contains(&self.s[self.i]) {
-                    self.i += 1;
-                }
-                let text = std::str::from_utf8(&self.s[start..self.i]).unwrap();
-                Json::Num(text.parse().unwrap_or_else(|_| panic!("JSON: bad number {text}")))
-            }
-        }
-    }
-    fn word(&mut self, w: &str, v: Json) -> Json {
-        assert!(self.s[self.i..].starts_with(w.as_bytes()));
-        self.i += w.len();
-        v
-    }
-    fn string(&mut self) -> String {
-        self.eat(b'"');
-        let mut out = Vec::new();
-        while self.s[self.i] != b'"' {
-            if self.s[self.i] == b'\\' {
-                self.i += 1;
-                match self.s[self.i] {
-                    b'n' => out.push(b'\n'),
-                    b't' => out.push(b'\t'),
-                    b'u' => {
-                        let hex = std::str::from_utf8(&self.s[self.i + 1..self.i + 5]).unwrap();
-                        let c = char::from_u32(u32::from_str_radix(hex, 16).unwrap()).unwrap_or('?');
-                        out.extend_from_slice(c.to_string().as_bytes());
-                        self.i += 4;
-                    }
-                    c => out.push(c),
-                }
-            } else {
-                out.push(self.s[self.i]);
-            }
-            self.i += 1;
-        }
-        self.i += 1;
-        String::from_utf8(out).unwrap()
-    }
-}
-
 fn fixture() -> Json {
-    let text = include_str!("fixtures/riccati.json");
-    Reader { s: text.as_bytes(), i: 0 }.value()
+    serde_json::from_str(include_str!("fixtures/riccati.json")).expect("fixture is JSON")
 }
 
 // ----------------------------------------------------------------------------- helpers
@@ -237,21 +117,21 @@ fn m(rows: &[&[f64]]) -> DMatrix<f64> {
 #[test]
 fn fixtures_match_scipy() {
     let doc = fixture();
-    let cases = doc.get("cases").arr();
+    let cases = doc.key("cases").arr();
     assert!(cases.len() >= 40, "only {} fixture cases", cases.len());
     // family → (cases, worst P error, worst K error, worst residual, most iterations)
     let mut worst: BTreeMap<String, (usize, f64, f64, f64, usize)> = BTreeMap::new();
     let mut failures = Vec::new();
     for case in cases {
-        let name = case.get("name").str();
-        let family = case.get("family").str().to_string();
-        let eq = case.get("equation").str();
+        let name = case.key("name").str();
+        let family = case.key("family").str().to_string();
+        let eq = case.key("equation").str();
         let (a, b, q, r) =
-            (case.get("a").matrix(), case.get("b").matrix(), case.get("q").matrix(), case.get("r").matrix());
+            (case.key("a").matrix(), case.key("b").matrix(), case.key("q").matrix(), case.key("r").matrix());
         let result = solve(eq, &a, &b, &q, &r);
         let entry = worst.entry(family).or_insert((0, 0.0, 0.0, 0.0, 0));
         entry.0 += 1;
-        match case.get("expect").str() {
+        match case.key("expect").str() {
             "ok" => {
                 let sol = match result {
                     Ok(sol) => sol,
@@ -260,7 +140,7 @@ fn fixtures_match_scipy() {
                         continue;
                     }
                 };
-                let (p_ref, k_ref) = (case.get("p").matrix(), case.get("k").matrix());
+                let (p_ref, k_ref) = (case.key("p").matrix(), case.key("k").matrix());
                 let (ep, ek) = (rel(&sol.p, &p_ref), rel(&sol.k, &k_ref));
                 let measure = closed_loop_measure(eq == "dare", &a, &b, &sol.k);
                 let stable = measure < 0.0;
@@ -293,14 +173,14 @@ fn fixtures_match_scipy() {
 #[test]
 fn no_solution_reasons_are_specific() {
     let doc = fixture();
-    for case in doc.get("cases").arr() {
-        if case.get("expect").str() != "no_stabilizing_solution" {
+    for case in doc.key("cases").arr() {
+        if case.key("expect").str() != "no_stabilizing_solution" {
             continue;
         }
-        let name = case.get("name").str();
+        let name = case.key("name").str();
         let (a, b, q, r) =
-            (case.get("a").matrix(), case.get("b").matrix(), case.get("q").matrix(), case.get("r").matrix());
-        let e = solve(case.get("equation").str(), &a, &b, &q, &r).unwrap_err();
+            (case.key("a").matrix(), case.key("b").matrix(), case.key("q").matrix(), case.key("r").matrix());
+        let e = solve(case.key("equation").str(), &a, &b, &q, &r).unwrap_err();
         println!("{name}: {e}");
         // Every no-solution fixture is recognised as such (not merely as a convergence failure).
         assert!(matches!(e, RiccatiError::NoStabilizingSolution { .. }), "{name}: {e:?}");
