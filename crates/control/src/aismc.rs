@@ -398,6 +398,39 @@ mod tests {
     }
 
     #[test]
+    fn step_by_step_the_adaptive_part_integrates_2_30() {
+        // Without LQR, s follows e₂ directly: s = (e₂ − e₂(0) − ∫−k₂e₂ dt)/ḡ.
+        let mut c = AismcConfig::dissertation(1e-3, vec![1e6; 3]);
+        c.lqr = false;
+        let mut a = Aismc::new(c).unwrap();
+        let r = ReferenceSample { time: 0.0, joint: Some(JointTarget::zeros(3)), tasks: vec![] };
+        let mut m = Measurement::zeros(3);
+        a.step(&m, &r).unwrap();
+        assert_eq!(a.r[0], 0.0);
+        // Jump the velocity of joint 1: e₂ = 0.5 → s = 0.5/14, far outside bϖ.
+        m.v[0] = 0.5;
+        a.step(&m, &r).unwrap();
+        let s1 = 0.5 / 14.0;
+        assert!((a.sliding()[0] - s1).abs() < 1e-15);
+        // r grew by T_s·ϕ·|s| (2.30), ρ = r + f_BF(bϖ) (2.29).
+        let r1 = 1e-3 * 50.0 * s1;
+        assert!((a.r[0] - r1).abs() < 1e-15, "r = {}", a.r[0]);
+        let bw = 10.0 / 11.0 * 0.002;
+        assert!(
+            (a.switching_gain()[0] - (0.0 + psdbf(bw, 0.002))).abs() < 1e-12,
+            "ρ uses r before this step's update"
+        );
+        // Next period: the integral adds T_s·(−k₂e₂) of the previous period.
+        a.step(&m, &r).unwrap();
+        let s2 = (0.5 - 0.0 - 1e-3 * (-8.0 * 0.5)) / 14.0;
+        assert!((a.sliding()[0] - s2).abs() < 1e-15);
+        assert!((a.switching_gain()[0] - (r1 + psdbf(bw, 0.002))).abs() < 1e-12);
+        assert!((a.r[0] - (r1 + 1e-3 * 50.0 * s2)).abs() < 1e-15);
+        // The switching term opposes s: τ₁ below the IBS part.
+        assert!(a.tau[0] < 0.0);
+    }
+
+    #[test]
     fn bad_parameters() {
         let ok = AismcConfig::dissertation(1e-3, vec![10.0; 3]);
         for (c, field) in [
