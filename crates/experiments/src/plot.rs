@@ -453,7 +453,10 @@ fn tick_formatter(range: &Range<f64>, max_ticks: usize) -> impl Fn(&f64) -> Stri
 /// Draws `y` against `x` as lines through the runs of finite points (an isolated finite point as a
 /// dot), with one legend entry.
 fn draw_curve(chart: &mut Chart<'_, '_>, name: &str, color: RGBColor, x: &[f64], y: &[f64]) -> DrawResult {
-    let style = Color::stroke_width(&color, LINE_WIDTH);
+    // plotters joins thick polylines with miters; at the sharp reversals of a dense, noisy signal
+    // (more points than pixels) the miters shoot far out of the panel. Draw those 1 px wide.
+    let width = if y.len() > WIDTH as usize { 1 } else { LINE_WIDTH };
+    let style = Color::stroke_width(&color, width);
     let mut labelled = false;
     let mut run: Vec<(f64, f64)> = Vec::new();
     let points = x.iter().zip(y).map(|(&x, &y)| (x, y));
