@@ -1,4 +1,768 @@
-//! `tdectl-qp`: dense strictly convex QP, min ½xᵀHx + fᵀx s.t. Aₑx = bₑ, l ≤ Cx ≤ u.
+//! `tdectl-qp`: dense strictly convex QP for real-time MPC,
 //!
-//! Scope (issue 5): a dual active-set solver with warm start and explicit statuses. Nothing is
-//! implemented yet; the crate exists so that the workspace layout of DESIGN.md is in place.
+//! ```text
+//! min ½xᵀHx + fᵀx   s.t.   Aₑx = bₑ,   l ≤ Cx ≤ u      (H symmetric positive definite)
+//! ```
+//!
+//! with two-sided rows (`l[i] = −∞` or `u[i] = +∞` allowed; `l[i] = u[i]` is an equality row).
+//!
+//! # Method
+//!
+//! A dual active-set method of the Goldfarb–Idnani / DAQP family (Arnström, Bemporad & Axehill,
+//! 2022). [`Solver::new`] factorizes H = LLᵀ once (Cholesky) and forms M = [Aₑ; C]L⁻ᵀ; with
+//! v = Lᵀx + L⁻¹f the problem becomes the least-distance problem min ½‖v‖² s.t. bounds on Mv.
+//! Starting from a dual-feasible λ (zero, or the previous active set with zero multipliers — the
+//! warm start), each iteration solves (M_W M_Wᵀ)λ* = −b_W on the working set W with an LDLᵀ
+//! factorization that is updated when a constraint is added and refactored from the removed
+//! position when one leaves. If λ* is dual feasible the primal iterate moves to v = −M_Wᵀλ* and the
+//! most violated constraint joins W; otherwise λ moves towards λ* until an inequality multiplier
+//! reaches zero and that constraint leaves W.
+//!
+//! **Degeneracy.** A constraint whose row is (numerically) in the span of the working rows — LDLᵀ
+//! pivot ≤ `dependency_tolerance`·‖row‖² — is never factorized (no division by ~0). Instead the
+//! multipliers move along the null direction of M_Wᵀ (which leaves v unchanged) until an
+//! inequality multiplier reaches zero; that constraint leaves and the new one enters in its
+//! place. If no multiplier can reach zero, the dual is unbounded: the problem is `Infeasible`.
+//! Redundant but consistent equalities are never violated, so they never enter W. Duplicate rows
+//! behave the same way.
+//!
+//! `solve` allocates nothing: all workspace is sized for min(n, rows) active constraints. The
+//! work of one `solve` is bounded by [`Settings::max_iterations`]; one iteration costs
+//! O(n·(mₑ + m) + k·n + k²) for k active constraints (plus O(k²·n) to refactor after
+//! [`Solver::update_constraints`]). Simple bounds are rows of C (rows of the identity); they are
+//! not special-cased.
+//!
+//! Multipliers: Hx + f + Aₑᵀy_eq + Cᵀy_row = 0 with `y_row[i]` ≥ 0 when Cᵢx = uᵢ is active,
+//! ≤ 0 when Cᵢx = lᵢ is active, and 0 for inactive rows.
+//!
+//! # Example
+//!
+//! ```
+//! use nalgebra::{dmatrix, dvector, DMatrix, DVector};
+//! use tdectl_qp::{Settings, Solver, Status};
+//!
+//! // min ½(x₀² + x₁²) − x₀ − x₁  s.t.  x₀ + x₁ = 1,  0 ≤ x₀ ≤ 0.2
+//! let h = DMatrix::<f64>::identity(2, 2);
+//! let a_eq = dmatrix![1.0, 1.0];
+//! let c = dmatrix![1.0, 0.0];
+//! let mut solver = Solver::new(&h, &a_eq, &c, Settings::default()).unwrap();
+//! let status = solver.solve(&dvector![-1.0, -1.0], &dvector![1.0], &dvector![0.0], &dvector![0.2]);
+//! assert_eq!(status, Status::Solved);
+//! assert!((solver.x()[0] - 0.2).abs() < 1e-12 && (solver.x()[1] - 0.8).abs() < 1e-12);
+//! assert!(solver.row_multipliers()[0] > 0.0); // upper side active: positive multiplier
+//! let _: &DVector<f64> = solver.eq_multipliers();
+//! ```
+
+// Comparisons are written so that NaN fails them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use nalgebra::{DMatrix, DVector};
+
+/// Iteration cap and tolerances.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    /// Most active-set iterations per `solve` (each adds or removes one constraint; default 5000 —
+    /// a cold solve needs about 1–3 per active constraint, a warm one far fewer).
+    pub max_iterations: usize,
+    /// Largest accepted constraint violation, relative to 1 + |bound| (default 1e-10).
+    pub primal_tolerance: f64,
+    /// A multiplier of an inequality above −dual_tolerance counts as non-negative (default 1e-12).
+    pub dual_tolerance: f64,
+    /// A new row with LDLᵀ pivot ≤ this × ‖row‖² is linearly dependent on the working set
+    /// (default 1e-12).
+    pub dependency_tolerance: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 5000,
+            primal_tolerance: 1e-10,
+            dual_tolerance: 1e-12,
+            dependency_tolerance: 1e-12,
+        }
+    }
+}
+
+/// Why an input was rejected. `Copy`, so that reporting it never allocates.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum InputError {
+    /// An argument of the wrong shape.
+    #[error("{matrix}: expected {expected_rows}×{expected_cols}, found {rows}×{cols}")]
+    Dimension {
+        /// `h`, `a_eq`, `c`, `f`, `b_eq`, `l` or `u`.
+        matrix: &'static str,
+        /// Rows expected.
+        expected_rows: usize,
+        /// Columns expected.
+        expected_cols: usize,
+        /// Rows given.
+        rows: usize,
+        /// Columns given.
+        cols: usize,
+    },
+    /// A NaN entry, or an infinite one where none is allowed.
+    #[error("{matrix}[{row}, {col}] is not finite ({value})")]
+    NonFinite {
+        /// The argument.
+        matrix: &'static str,
+        /// Row of the entry.
+        row: usize,
+        /// Column of the entry.
+        col: usize,
+        /// The value.
+        value: f64,
+    },
+    /// H not symmetric (to 1e-10 relative to its largest entry).
+    #[error("h is not symmetric: h[{row}, {col}] ≠ h[{col}, {row}]")]
+    NotSymmetric {
+        /// Row of the first asymmetric pair.
+        row: usize,
+        /// Column.
+        col: usize,
+    },
+    /// H not (numerically) positive definite: Cholesky pivot `row` is not positive.
+    #[error("h is not positive definite (Cholesky fails at row {row})")]
+    NotPositiveDefinite {
+        /// The first failing pivot.
+        row: usize,
+    },
+    /// `l[row] > u[row]`.
+    #[error("l[{row}] = {lower} > u[{row}] = {upper}")]
+    CrossedBounds {
+        /// The row of C.
+        row: usize,
+        /// `l[row]`.
+        lower: f64,
+        /// `u[row]`.
+        upper: f64,
+    },
+    /// An invalid [`Settings`] field.
+    #[error("invalid setting {field}")]
+    InvalidSetting {
+        /// The field.
+        field: &'static str,
+    },
+}
+
+/// Outcome of [`Solver::solve`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Status {
+    /// Optimal to the tolerances: x, multipliers and active set are valid.
+    Solved,
+    /// No x satisfies the constraints (a dual unbounded direction was found).
+    Infeasible,
+    /// The iteration cap was reached; [`Solver::x`] is the last primal iterate and
+    /// [`Solver::violation`] its largest constraint violation.
+    IterationLimit,
+    /// The input was rejected; nothing was solved.
+    InvalidInput(InputError),
+}
+
+/// Which side of a constraint is active.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// Cx ≥ l (multiplier ≤ 0).
+    Lower,
+    /// Cx ≤ u (multiplier ≥ 0).
+    Upper,
+    /// An equality (row of Aₑ, or a row of C with l = u); multiplier of either sign.
+    Equal,
+}
+
+/// One active constraint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Active {
+    /// Row `i` of Aₑ.
+    Eq(usize),
+    /// Row `i` of C, with the active side.
+    Row(usize, Side),
+}
+
+/// A dense strictly convex QP set up once (H factorized) and solved many times.
+#[derive(Clone, Debug)]
+pub struct Solver {
+    settings: Settings,
+    n: usize,
+    me: usize,
+    mc: usize,
+    /// Cholesky factor L of H (lower).
+    l: DMatrix<f64>,
+    /// Rows of M = [Aₑ; C]L⁻ᵀ, stored transposed (column k = row k of M), n × (me + mc).
+    mt: DMatrix<f64>,
+    /// ‖row k of M‖².
+    row_norm2: Vec<f64>,
+    /// Per constraint k: lower / upper bound of M_k v (shifted by the unconstrained solution).
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// Original bound magnitudes, for relative tolerances.
+    scale: Vec<f64>,
+    is_eq: Vec<bool>,
+    // Working set: constraint index, sign (+1 upper / equality as upper, −1 lower).
+    w: Vec<usize>,
+    sgn: Vec<f64>,
+    lam: Vec<f64>,
+    lam_star: Vec<f64>,
+    dir: Vec<f64>,
+    in_w: Vec<bool>,
+    // LDLᵀ of the signed Gram matrix G = S M_W M_Wᵀ S: unit lower `ldl` (row-major, kmax×kmax), pivots.
+    ldl: Vec<f64>,
+    piv: Vec<f64>,
+    tmp: Vec<f64>,
+    kmax: usize,
+    /// The LDLᵀ factor matches `w` and the current rows (false after `update_constraints`).
+    factor_valid: bool,
+    // Iterates.
+    v: DVector<f64>,
+    mv: DVector<f64>,
+    x: DVector<f64>,
+    y_eq: DVector<f64>,
+    y_row: DVector<f64>,
+    x_free: DVector<f64>,
+    active: Vec<Active>,
+    iterations: usize,
+    violation: f64,
+}
+
+fn check_finite(matrix: &'static str, m: &DMatrix<f64>) -> Result<(), InputError> {
+    for i in 0..m.nrows() {
+        for j in 0..m.ncols() {
+            let value = m[(i, j)];
+            if !value.is_finite() {
+                return Err(InputError::NonFinite { matrix, row: i, col: j, value });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_dims(
+    matrix: &'static str,
+    (rows, cols): (usize, usize),
+    expected_rows: usize,
+    expected_cols: usize,
+) -> Result<(), InputError> {
+    if rows != expected_rows || cols != expected_cols {
+        return Err(InputError::Dimension { matrix, expected_rows, expected_cols, rows, cols });
+    }
+    Ok(())
+}
+
+impl Solver {
+    /// Sets up the QP with Hessian `h` (n×n, symmetric positive definite), equality matrix
+    /// `a_eq` (mₑ×n, mₑ may be 0) and constraint matrix `c` (m×n, m may be 0).
+    pub fn new(
+        h: &DMatrix<f64>,
+        a_eq: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        settings: Settings,
+    ) -> Result<Self, InputError> {
+        let n = h.nrows();
+        check_dims("h", h.shape(), n, n)?;
+        if n == 0 {
+            return Err(InputError::Dimension {
+                matrix: "h",
+                expected_rows: 1,
+                expected_cols: 1,
+                rows: 0,
+                cols: 0,
+            });
+        }
+        if settings.max_iterations == 0 {
+            return Err(InputError::InvalidSetting { field: "max_iterations" });
+        }
+        for (field, t) in [
+            ("primal_tolerance", settings.primal_tolerance),
+            ("dual_tolerance", settings.dual_tolerance),
+            ("dependency_tolerance", settings.dependency_tolerance),
+        ] {
+            if !(t > 0.0 && t < 1.0) {
+                return Err(InputError::InvalidSetting { field });
+            }
+        }
+        check_finite("h", h)?;
+        let hmax = h.amax();
+        for i in 0..n {
+            for j in 0..i {
+                if !((h[(i, j)] - h[(j, i)]).abs() <= 1e-10 * hmax) {
+                    return Err(InputError::NotSymmetric { row: i, col: j });
+                }
+            }
+        }
+        // Cholesky by hand, to name the failing pivot and reject near-singular H.
+        let mut l = DMatrix::<f64>::zeros(n, n);
+        for j in 0..n {
+            let mut d = h[(j, j)];
+            for k in 0..j {
+                d -= l[(j, k)] * l[(j, k)];
+            }
+            if !(d > 1e-14 * hmax.max(f64::MIN_POSITIVE)) {
+                return Err(InputError::NotPositiveDefinite { row: j });
+            }
+            let d = d.sqrt();
+            l[(j, j)] = d;
+            for i in j + 1..n {
+                let mut s = 0.5 * (h[(i, j)] + h[(j, i)]);
+                for k in 0..j {
+                    s -= l[(i, k)] * l[(j, k)];
+                }
+                l[(i, j)] = s / d;
+            }
+        }
+        let me = a_eq.nrows();
+        let mc = c.nrows();
+        let mtot = me + mc;
+        let kmax = n.min(mtot).max(1);
+        let mut s = Self {
+            settings,
+            n,
+            me,
+            mc,
+            l,
+            mt: DMatrix::zeros(n, mtot),
+            row_norm2: vec![0.0; mtot],
+            lo: vec![0.0; mtot],
+            hi: vec![0.0; mtot],
+            scale: vec![1.0; mtot],
+            is_eq: vec![false; mtot],
+            w: Vec::with_capacity(kmax + 1),
+            sgn: Vec::with_capacity(kmax + 1),
+            lam: Vec::with_capacity(kmax + 1),
+            lam_star: vec![0.0; kmax + 1],
+            dir: vec![0.0; kmax + 1],
+            in_w: vec![false; mtot],
+            ldl: vec![0.0; (kmax + 1) * (kmax + 1)],
+            piv: vec![0.0; kmax + 1],
+            tmp: vec![0.0; kmax + 1],
+            kmax,
+            factor_valid: false,
+            v: DVector::zeros(n),
+            mv: DVector::zeros(mtot),
+            x: DVector::zeros(n),
+            y_eq: DVector::zeros(me),
+            y_row: DVector::zeros(mc),
+            x_free: DVector::zeros(n),
+            active: Vec::with_capacity(kmax + 1),
+            iterations: 0,
+            violation: 0.0,
+        };
+        s.update_constraints(a_eq, c)?;
+        Ok(s)
+    }
+
+    /// Replaces Aₑ and C (same shapes as at [`Solver::new`]); keeps the warm-start active set.
+    pub fn update_constraints(&mut self, a_eq: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<(), InputError> {
+        check_dims("a_eq", a_eq.shape(), self.me, self.n)?;
+        check_dims("c", c.shape(), self.mc, self.n)?;
+        check_finite("a_eq", a_eq)?;
+        check_finite("c", c)?;
+        // Column k of mt = L⁻¹ (row k)ᵀ.
+        for k in 0..self.me + self.mc {
+            for j in 0..self.n {
+                self.mt[(j, k)] = if k < self.me { a_eq[(k, j)] } else { c[(k - self.me, j)] };
+            }
+        }
+        for k in 0..self.me + self.mc {
+            for i in 0..self.n {
+                let mut s = self.mt[(i, k)];
+                for j in 0..i {
+                    s -= self.l[(i, j)] * self.mt[(j, k)];
+                }
+                self.mt[(i, k)] = s / self.l[(i, i)];
+            }
+            self.row_norm2[k] = self.mt.column(k).norm_squared();
+        }
+        self.factor_valid = false;
+        Ok(())
+    }
+
+    /// Forgets the warm-start active set (the next solve starts cold).
+    pub fn reset(&mut self) {
+        for &k in &self.w {
+            self.in_w[k] = false;
+        }
+        self.w.clear();
+        self.sgn.clear();
+        self.lam.clear();
+    }
+
+    /// Solves with linear term `f` (n), equality right-hand side `b_eq` (mₑ) and row bounds `l`,
+    /// `u` (m; ±∞ allowed). Warm-starts from the previous active set. Allocates nothing.
+    pub fn solve(
+        &mut self,
+        f: &DVector<f64>,
+        b_eq: &DVector<f64>,
+        l: &DVector<f64>,
+        u: &DVector<f64>,
+    ) -> Status {
+        self.iterations = 0;
+        if let Err(e) = self.load(f, b_eq, l, u) {
+            return Status::InvalidInput(e);
+        }
+        let status = self.run();
+        self.finish(status)
+    }
+
+    fn load(
+        &mut self,
+        f: &DVector<f64>,
+        b_eq: &DVector<f64>,
+        l: &DVector<f64>,
+        u: &DVector<f64>,
+    ) -> Result<(), InputError> {
+        let (n, me, mc) = (self.n, self.me, self.mc);
+        check_dims("f", f.shape(), n, 1)?;
+        check_dims("b_eq", b_eq.shape(), me, 1)?;
+        check_dims("l", l.shape(), mc, 1)?;
+        check_dims("u", u.shape(), mc, 1)?;
+        for (matrix, vec) in [("f", f), ("b_eq", b_eq)] {
+            for (i, &value) in vec.iter().enumerate() {
+                if !value.is_finite() {
+                    return Err(InputError::NonFinite { matrix, row: i, col: 0, value });
+                }
+            }
+        }
+        for i in 0..mc {
+            if l[i].is_nan() || l[i] == f64::INFINITY {
+                return Err(InputError::NonFinite { matrix: "l", row: i, col: 0, value: l[i] });
+            }
+            if u[i].is_nan() || u[i] == f64::NEG_INFINITY {
+                return Err(InputError::NonFinite { matrix: "u", row: i, col: 0, value: u[i] });
+            }
+            if l[i] > u[i] {
+                return Err(InputError::CrossedBounds { row: i, lower: l[i], upper: u[i] });
+            }
+        }
+        // w0 = L⁻¹f; the unconstrained v-problem has v = Lᵀx + w0, x_free = −L⁻ᵀw0.
+        let w0 = &mut self.x_free;
+        w0.copy_from(f);
+        for i in 0..n {
+            let mut s = w0[i];
+            for j in 0..i {
+                s -= self.l[(i, j)] * w0[j];
+            }
+            w0[i] = s / self.l[(i, i)];
+        }
+        // Row k: a_k x = a_k L⁻ᵀ (v − w0) = M_k v − M_k w0.
+        for k in 0..me + mc {
+            let shift = self.mt.column(k).dot(&self.x_free);
+            let (lo, hi, sc) = if k < me {
+                (b_eq[k], b_eq[k], b_eq[k].abs())
+            } else {
+                let (a, b) = (l[k - me], u[k - me]);
+                let sc =
+                    if a.is_finite() { a.abs() } else { 0.0 }.max(if b.is_finite() { b.abs() } else { 0.0 });
+                (a, b, sc)
+            };
+            self.lo[k] = lo + shift;
+            self.hi[k] = hi + shift;
+            self.is_eq[k] = k < me || lo == hi;
+            self.scale[k] = 1.0 + sc + shift.abs();
+        }
+        Ok(())
+    }
+
+    /// Bound b_w of working entry (k, s): s·M_k v ≤ b.
+    fn bound(&self, k: usize, s: f64) -> f64 {
+        if s > 0.0 {
+            self.hi[k]
+        } else {
+            -self.lo[k]
+        }
+    }
+
+    /// Signed Gram entry ⟨s_a M_a, s_b M_b⟩.
+    fn gram(&self, a: usize, sa: f64, b: usize, sb: f64) -> f64 {
+        sa * sb * self.mt.column(a).dot(&self.mt.column(b))
+    }
+
+    /// Computes row `p` of the LDLᵀ factor for working entry p (entries < p factorized).
+    /// Returns the pivot (not stored if it is a dependency).
+    fn factor_row(&mut self, p: usize, k: usize, s: f64) -> f64 {
+        let km = self.kmax + 1;
+        for i in 0..p {
+            let mut g = self.gram(self.w[i], self.sgn[i], k, s);
+            for j in 0..i {
+                g -= self.ldl[p * km + j] * self.piv[j] * self.ldl[i * km + j];
+            }
+            self.ldl[p * km + i] = g / self.piv[i];
+        }
+        let mut d = self.row_norm2[k];
+        for j in 0..p {
+            let z = self.ldl[p * km + j];
+            d -= z * z * self.piv[j];
+        }
+        d
+    }
+
+    fn is_dependent(&self, d: f64, k: usize) -> bool {
+        !(d > self.settings.dependency_tolerance * self.row_norm2[k])
+    }
+
+    /// Solves G z = rhs in place (rhs in `tmp[0..k]`), k = |W|.
+    fn ldl_solve(&mut self, k: usize) {
+        let km = self.kmax + 1;
+        for i in 0..k {
+            let mut s = self.tmp[i];
+            for j in 0..i {
+                s -= self.ldl[i * km + j] * self.tmp[j];
+            }
+            self.tmp[i] = s;
+        }
+        for i in 0..k {
+            self.tmp[i] /= self.piv[i];
+        }
+        for i in (0..k).rev() {
+            let mut s = self.tmp[i];
+            for j in i + 1..k {
+                s -= self.ldl[j * km + i] * self.tmp[j];
+            }
+            self.tmp[i] = s;
+        }
+    }
+
+    /// Removes working entry p and refactors the rows after it. A remaining row that became
+    /// numerically dependent (impossible in exact arithmetic) is dropped too, with its multiplier.
+    fn remove(&mut self, p: usize) {
+        self.in_w[self.w[p]] = false;
+        self.w.remove(p);
+        self.sgn.remove(p);
+        self.lam.remove(p);
+        let mut i = p;
+        while i < self.w.len() {
+            let (k, s) = (self.w[i], self.sgn[i]);
+            let d = self.factor_row(i, k, s);
+            if self.is_dependent(d, k) {
+                // Cannot happen in exact arithmetic (a subset of independent rows); drop it.
+                self.in_w[k] = false;
+                self.w.remove(i);
+                self.sgn.remove(i);
+                self.lam.remove(i);
+                continue;
+            }
+            self.piv[i] = d;
+            i += 1;
+        }
+    }
+
+    fn run(&mut self) -> Status {
+        // Warm start from the previous working set with λ = 0: entries whose bound is now infinite
+        // (or whose row kind changed) leave; the factorization is rebuilt from the first change.
+        let mut first = if self.factor_valid { self.w.len() } else { 0 };
+        for i in 0..self.w.len() {
+            let (k, s) = (self.w[i], self.sgn[i]);
+            if !self.bound(k, s).is_finite() {
+                first = first.min(i);
+            }
+        }
+        for l in self.lam.iter_mut() {
+            *l = 0.0;
+        }
+        self.factor_valid = true;
+        // The primal iterate starts at the unconstrained minimum (λ = 0).
+        self.v.fill(0.0);
+        self.mv.fill(0.0);
+        let mut i = first;
+        while i < self.w.len() {
+            let (k, s) = (self.w[i], self.sgn[i]);
+            let d = if self.bound(k, s).is_finite() { self.factor_row(i, k, s) } else { 0.0 };
+            if self.is_dependent(d, k) {
+                self.in_w[k] = false;
+                self.w.remove(i);
+                self.sgn.remove(i);
+                self.lam.remove(i);
+                continue;
+            }
+            self.piv[i] = d;
+            self.lam[i] = 0.0;
+            i += 1;
+        }
+        let mtot = self.me + self.mc;
+        loop {
+            if self.iterations >= self.settings.max_iterations {
+                return Status::IterationLimit;
+            }
+            self.iterations += 1;
+            let k = self.w.len();
+            for i in 0..k {
+                self.tmp[i] = -self.bound(self.w[i], self.sgn[i]);
+            }
+            self.ldl_solve(k);
+            // Blocking inequality, if λ* is not dual feasible.
+            let mut block = usize::MAX;
+            let mut alpha = f64::INFINITY;
+            for i in 0..k {
+                self.lam_star[i] = self.tmp[i];
+                if !self.is_eq[self.w[i]] && self.tmp[i] < -self.settings.dual_tolerance {
+                    let p = self.tmp[i] - self.lam[i];
+                    let a = if p < 0.0 { (self.lam[i] / -p).max(0.0) } else { 0.0 };
+                    if a < alpha {
+                        alpha = a;
+                        block = i;
+                    }
+                }
+            }
+            if block != usize::MAX {
+                let alpha = alpha.min(1.0);
+                for i in 0..k {
+                    self.lam[i] += alpha * (self.lam_star[i] - self.lam[i]);
+                }
+                self.remove(block);
+                continue;
+            }
+            // Full step: λ = λ*, v = −Σ λ s M_k.
+            self.v.fill(0.0);
+            for i in 0..k {
+                self.lam[i] =
+                    self.lam_star[i].max(if self.is_eq[self.w[i]] { f64::NEG_INFINITY } else { 0.0 });
+                let c = -self.lam[i] * self.sgn[i];
+                self.v.axpy(c, &self.mt.column(self.w[i]), 1.0);
+            }
+            self.mv.gemv_tr(1.0, &self.mt, &self.v, 0.0);
+            // Most violated constraint (relative to its scale).
+            let mut best = 0.0;
+            let mut add = usize::MAX;
+            let mut add_s = 0.0;
+            for j in 0..mtot {
+                if self.in_w[j] {
+                    continue;
+                }
+                let (up, down) = (self.mv[j] - self.hi[j], self.lo[j] - self.mv[j]);
+                let tol = self.settings.primal_tolerance * self.scale[j];
+                if up > tol && up / self.scale[j] > best {
+                    best = up / self.scale[j];
+                    add = j;
+                    add_s = 1.0;
+                } else if down > tol && down / self.scale[j] > best {
+                    best = down / self.scale[j];
+                    add = j;
+                    add_s = -1.0;
+                }
+            }
+            if add == usize::MAX {
+                return Status::Solved;
+            }
+            if let Some(status) = self.add(add, add_s) {
+                return status;
+            }
+        }
+    }
+
+    /// Adds constraint j with sign s (λ_j = 0). Handles a dependent row by the null direction.
+    fn add(&mut self, j: usize, s: f64) -> Option<Status> {
+        let mut lam_j = 0.0;
+        loop {
+            let p = self.w.len();
+            let d = self.factor_row(p, j, s);
+            if !self.is_dependent(d, j) && p < self.kmax {
+                self.piv[p] = d;
+                self.w.push(j);
+                self.sgn.push(s);
+                self.lam.push(lam_j);
+                self.in_w[j] = true;
+                return None;
+            }
+            // Null direction: Δλ_W = −G⁻¹ S M_W (s M_j), Δλ_j = 1 keeps M_Wᵀ S λ + s λ_j M_j fixed.
+            for i in 0..p {
+                self.tmp[i] = -self.gram(self.w[i], self.sgn[i], j, s);
+            }
+            self.ldl_solve(p);
+            let mut block = usize::MAX;
+            let mut alpha = f64::INFINITY;
+            for i in 0..p {
+                self.dir[i] = self.tmp[i];
+                if !self.is_eq[self.w[i]] && self.tmp[i] < 0.0 {
+                    let a = (self.lam[i] / -self.tmp[i]).max(0.0);
+                    if a < alpha {
+                        alpha = a;
+                        block = i;
+                    }
+                }
+            }
+            if block == usize::MAX {
+                return Some(Status::Infeasible);
+            }
+            for i in 0..p {
+                self.lam[i] += alpha * self.dir[i];
+            }
+            lam_j += alpha;
+            self.remove(block);
+            self.iterations += 1;
+            if self.iterations >= self.settings.max_iterations {
+                return Some(Status::IterationLimit);
+            }
+        }
+    }
+
+    fn finish(&mut self, status: Status) -> Status {
+        // x = L⁻ᵀ(v − w0).
+        let n = self.n;
+        for i in 0..n {
+            self.x[i] = self.v[i] - self.x_free[i];
+        }
+        for i in (0..n).rev() {
+            let mut s = self.x[i];
+            for j in i + 1..n {
+                s -= self.l[(j, i)] * self.x[j];
+            }
+            self.x[i] = s / self.l[(i, i)];
+        }
+        self.y_eq.fill(0.0);
+        self.y_row.fill(0.0);
+        self.active.clear();
+        for i in 0..self.w.len() {
+            let (k, s) = (self.w[i], self.sgn[i]);
+            let y = s * self.lam[i];
+            if k < self.me {
+                self.y_eq[k] = y;
+                self.active.push(Active::Eq(k));
+            } else {
+                self.y_row[k - self.me] = y;
+                let side = if self.is_eq[k] {
+                    Side::Equal
+                } else if s > 0.0 {
+                    Side::Upper
+                } else {
+                    Side::Lower
+                };
+                self.active.push(Active::Row(k - self.me, side));
+            }
+        }
+        // Largest absolute violation of the returned x (in v coordinates; `mv` = Mv always).
+        let mut viol: f64 = 0.0;
+        for k in 0..self.me + self.mc {
+            viol = viol.max(self.mv[k] - self.hi[k]).max(self.lo[k] - self.mv[k]);
+        }
+        self.violation = viol;
+        status
+    }
+
+    /// The solution (or, after `IterationLimit`, the last iterate).
+    pub fn x(&self) -> &DVector<f64> {
+        &self.x
+    }
+    /// Multipliers y of the equalities: Hx + f + Aₑᵀy_eq + Cᵀy_row = 0.
+    pub fn eq_multipliers(&self) -> &DVector<f64> {
+        &self.y_eq
+    }
+    /// Multipliers of the rows of C: ≥ 0 with the upper side active, ≤ 0 with the lower, 0 inactive.
+    pub fn row_multipliers(&self) -> &DVector<f64> {
+        &self.y_row
+    }
+    /// The active set of the last solve (the warm start of the next).
+    pub fn active_set(&self) -> &[Active] {
+        &self.active
+    }
+    /// Iterations of the last solve.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+    /// Largest constraint violation of [`Solver::x`] (absolute; ≤ 0 when strictly feasible).
+    pub fn violation(&self) -> f64 {
+        self.violation.max(0.0)
+    }
+    /// Number of variables n.
+    pub fn num_variables(&self) -> usize {
+        self.n
+    }
+}
