@@ -6,6 +6,7 @@ use crate::run::{describe, to_cli};
 use crate::CliError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -27,9 +28,12 @@ pub struct Args {
     /// Where the example closed-loop runs are written.
     #[arg(long, default_value = "runs/demo")]
     out: PathBuf,
-    /// Skip the example closed-loop runs.
+    /// Skip the example closed-loop runs and the Chapter 2 table.
     #[arg(long)]
     no_runs: bool,
+    /// Skip the Chapter 2 table (16 runs of 30 s).
+    #[arg(long)]
+    no_table: bool,
 }
 
 /// The example scenarios, compiled in so the demo runs from any directory.
@@ -38,6 +42,84 @@ const EXAMPLES: [(&str, &str); 3] = [
     ("planar3-pd-setpoint", include_str!("../../../scenarios/planar3-pd-setpoint.toml")),
     ("iiwa14-pd-waypoints", include_str!("../../../scenarios/iiwa14-pd-waypoints.toml")),
 ];
+
+/// Table 2.1's scenarios (compiled in), run for each payload of the table.
+const TABLE_2_1: [(&str, &str); 4] = [
+    ("abs", include_str!("../../../scenarios/ch2/table2.1-abs.toml")),
+    ("asmc", include_str!("../../../scenarios/ch2/table2.1-asmc.toml")),
+    ("ibs", include_str!("../../../scenarios/ch2/table2.1-ibs.toml")),
+    ("aismc", include_str!("../../../scenarios/ch2/table2.1-aismc.toml")),
+];
+
+/// The dissertation's Table 2.1 (10⁻² deg): [joint][controller in TABLE_2_1 order][payload].
+#[allow(clippy::approx_constant)] // 3.14 is a measured RMS (ASMC, joint 3, 200 g), not π.
+const TABLE_2_1_DISSERTATION: [[[f64; 4]; 4]; 3] = [
+    [
+        [92.13, 92.34, 92.60, 92.94],
+        [2.08, 2.11, 2.14, 2.15],
+        [3.45, 3.58, 3.69, 3.87],
+        [0.20, 0.20, 0.21, 0.21],
+    ],
+    [
+        [28.93, 29.02, 29.29, 30.27],
+        [1.18, 1.22, 1.25, 1.35],
+        [1.53, 1.60, 1.65, 1.75],
+        [0.18, 0.18, 0.19, 0.20],
+    ],
+    [
+        [227.1, 227.2, 227.3, 227.5],
+        [3.11, 3.14, 3.15, 3.16],
+        [8.82, 8.83, 8.87, 8.92],
+        [0.21, 0.24, 0.26, 0.26],
+    ],
+];
+
+const PAYLOADS_G: [u32; 4] = [0, 200, 500, 1000];
+
+/// Table 2.1 in simulation: RMS in 10⁻² deg, [joint][controller][payload].
+fn table_2_1(out: &Path) -> Result<[[[f64; 4]; 4]; 3], CliError> {
+    let jobs: Vec<(usize, usize)> = (0..4).flat_map(|c| (0..4).map(move |p| (c, p))).collect();
+    let results: Vec<Result<Summary, CliError>> = jobs
+        .par_iter()
+        .map(|&(c, p)| {
+            let (name, text) = TABLE_2_1[c];
+            let payload = match PAYLOADS_G[p] {
+                0 => "plant.payload=[]".to_string(),
+                g => format!("plant.payload=[{{frame = \"ee\", mass = {}}}]", f64::from(g) / 1000.0),
+            };
+            let scenario = parse_scenario(text, &[payload], &format!("scenarios/ch2/table2.1-{name}.toml"))
+                .map_err(to_cli)?;
+            let run_name = format!("ch2-table2.1-{name}-{}g", PAYLOADS_G[p]);
+            let loaded = LoadedScenario { scenario, name: run_name.clone(), base_dir: PathBuf::from(".") };
+            run_scenario(&loaded, &RunOptions { out_dir: out.join(run_name), plots: false }).map_err(to_cli)
+        })
+        .collect();
+    let mut table = [[[0.0; 4]; 4]; 3];
+    for (&(c, p), r) in jobs.iter().zip(results) {
+        let s = r?;
+        if s.status != "ok" {
+            return Err(CliError { code: 1, message: format!("{}: {}", s.scenario, s.status) });
+        }
+        for (joint, rms) in table.iter_mut().zip(&s.rms) {
+            joint[c][p] = rms.to_degrees() * 100.0;
+        }
+    }
+    Ok(table)
+}
+
+fn print_table_2_1(t: &[[[f64; 4]; 4]; 3]) {
+    println!("== Table 2.1 in simulation: RMS tracking error (10⁻² deg), simulation (dissertation)");
+    for (j, joint) in t.iter().enumerate() {
+        println!("   joint {}   {:>18} {:>18} {:>18} {:>18}", j + 1, "ABS", "ASMC", "IBS", "AISMC");
+        for (p, g) in PAYLOADS_G.iter().enumerate() {
+            let cells: Vec<String> = (0..4)
+                .map(|c| format!("{:>7.2} ({:>7.2})", joint[c][p], TABLE_2_1_DISSERTATION[j][c][p]))
+                .collect();
+            println!("   {:>5} g  {}", g, cells.join("  "));
+        }
+    }
+    println!("   (docs/results-ch2.md explains every difference)\n");
+}
 
 /// Run the example scenarios; summaries as JSON values.
 fn example_runs(out: &Path) -> Result<Vec<(Summary, PathBuf)>, CliError> {
@@ -167,6 +249,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
     let reports = robots::BUILTIN.iter().map(|r| robot_report(r, args)).collect::<Result<Vec<_>, _>>()?;
     let runs = if args.no_runs { Vec::new() } else { example_runs(&args.out)? };
+    let table = if args.no_runs || args.no_table { None } else { Some(table_2_1(&args.out.join("ch2"))?) };
     if args.json {
         let runs: Vec<Value> = runs
             .iter()
@@ -235,6 +318,10 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
     for (summary, dir) in &runs {
         print!("{}", describe(summary, dir));
+    }
+    if let Some(t) = &table {
+        println!();
+        print_table_2_1(t);
     }
     Ok(())
 }

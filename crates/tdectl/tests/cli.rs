@@ -152,7 +152,7 @@ fn bad_input_exits_2_naming_the_field_and_value() {
 #[test]
 fn demo_json_reports_every_builtin_robot() {
     let dir = scratch("demo");
-    let out = tdectl(&["demo", "--json", "--samples", "50", "--out", dir.to_str().unwrap()]);
+    let out = tdectl(&["demo", "--json", "--samples", "50", "--no-table", "--out", dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let robots: Vec<&str> =
