@@ -26,14 +26,31 @@
 //! Redundant but consistent equalities are never violated, so they never enter W. Duplicate rows
 //! behave the same way.
 //!
-//! `solve` allocates nothing: all workspace is sized for min(n, rows) active constraints. The
-//! work of one `solve` is bounded by [`Settings::max_iterations`]; one iteration costs
-//! O(n·(mₑ + m) + k·n + k²) for k active constraints (plus O(k²·n) to refactor after
-//! [`Solver::update_constraints`]). Simple bounds are rows of C (rows of the identity); they are
-//! not special-cased.
+//! `solve` allocates nothing: all workspace is sized for n active constraints. The work of one
+//! `solve` is bounded by [`Settings::max_iterations`]; one iteration costs
+//! O(n·(mₑ + m) + k·n + k²) for k active constraints (plus n²/2 with simple bounds, and O(k²·n)
+//! to refactor after [`Solver::update_constraints`]).
 //!
-//! Multipliers: Hx + f + Aₑᵀy_eq + Cᵀy_row = 0 with `y_row[i]` ≥ 0 when Cᵢx = uᵢ is active,
-//! ≤ 0 when Cᵢx = lᵢ is active, and 0 for inactive rows.
+//! **Iteration limit.** When [`Settings::max_iterations`] is reached, [`Solver::x`] is the best
+//! primal iterate of that solve — the one with the smallest largest constraint violation — and
+//! [`Solver::violation`] is its violation (the multipliers and active set are those of the last
+//! working set). The best iterate is kept in a preallocated buffer.
+//!
+//! # Simple bounds
+//!
+//! [`Solver::solve_with_bounds`] takes variable bounds lb ≤ x ≤ ub (n each; `lb[i] = −∞`,
+//! `ub[i] = +∞` and `lb[i] = ub[i]` allowed) separately from C; [`Solver::solve`] is the same
+//! with no bounds. Bounds are cheaper than the same bounds written as identity rows of C: their
+//! rows of M are the rows of L⁻ᵀ (precomputed once in [`Solver::new`], unchanged by
+//! [`Solver::update_constraints`]), whose transposes L⁻¹eᵢ vanish above entry i, so products with
+//! them skip the leading zeros; and their values are checked through x = L⁻ᵀ(v − L⁻¹f), one
+//! triangular solve of O(n²/2) per iteration for all n bounds and O(n) to test them, instead of n
+//! row products. Their multipliers are [`Solver::bound_multipliers`], active ones appear as
+//! [`Active::Bound`].
+//!
+//! Multipliers: Hx + f + Aₑᵀy_eq + Cᵀy_row + y_bound = 0 with `y_row[i]` ≥ 0 when Cᵢx = uᵢ is
+//! active, ≤ 0 when Cᵢx = lᵢ is active, and 0 for inactive rows; `y_bound[i]` likewise ≥ 0 when
+//! xᵢ = ubᵢ is active and ≤ 0 when xᵢ = lbᵢ is active.
 //!
 //! # Example
 //!
@@ -51,6 +68,14 @@
 //! assert!((solver.x()[0] - 0.2).abs() < 1e-12 && (solver.x()[1] - 0.8).abs() < 1e-12);
 //! assert!(solver.row_multipliers()[0] > 0.0); // upper side active: positive multiplier
 //! let _: &DVector<f64> = solver.eq_multipliers();
+//!
+//! // The same bound on x₀ as a simple bound (no rows of C).
+//! let mut solver = Solver::new(&h, &a_eq, &DMatrix::zeros(0, 2), Settings::default()).unwrap();
+//! let none = DVector::zeros(0);
+//! let (lb, ub) = (dvector![0.0, f64::NEG_INFINITY], dvector![0.2, f64::INFINITY]);
+//! let status = solver.solve_with_bounds(&dvector![-1.0, -1.0], &dvector![1.0], &none, &none, &lb, &ub);
+//! assert_eq!(status, Status::Solved);
+//! assert!((solver.x()[0] - 0.2).abs() < 1e-12 && solver.bound_multipliers()[0] > 0.0);
 //! ```
 
 // Comparisons are written so that NaN fails them.
@@ -90,7 +115,7 @@ pub enum InputError {
     /// An argument of the wrong shape.
     #[error("{matrix}: expected {expected_rows}×{expected_cols}, found {rows}×{cols}")]
     Dimension {
-        /// `h`, `a_eq`, `c`, `f`, `b_eq`, `l` or `u`.
+        /// `h`, `a_eq`, `c`, `f`, `b_eq`, `l`, `u`, `lb` or `ub`.
         matrix: &'static str,
         /// Rows expected.
         expected_rows: usize,
@@ -127,6 +152,16 @@ pub enum InputError {
         /// The first failing pivot.
         row: usize,
     },
+    /// `lb[index] > ub[index]` (simple bounds).
+    #[error("lb[{index}] = {lower} > ub[{index}] = {upper}")]
+    CrossedVariableBounds {
+        /// The variable.
+        index: usize,
+        /// `lb[index]`.
+        lower: f64,
+        /// `ub[index]`.
+        upper: f64,
+    },
     /// `l[row] > u[row]`.
     #[error("l[{row}] = {lower} > u[{row}] = {upper}")]
     CrossedBounds {
@@ -152,8 +187,8 @@ pub enum Status {
     Solved,
     /// No x satisfies the constraints (a dual unbounded direction was found).
     Infeasible,
-    /// The iteration cap was reached; [`Solver::x`] is the last primal iterate and
-    /// [`Solver::violation`] its largest constraint violation.
+    /// The iteration cap was reached; [`Solver::x`] is the best primal iterate of the solve (the
+    /// smallest largest constraint violation) and [`Solver::violation`] its violation.
     IterationLimit,
     /// The input was rejected; nothing was solved.
     InvalidInput(InputError),
@@ -177,6 +212,8 @@ pub enum Active {
     Eq(usize),
     /// Row `i` of C, with the active side.
     Row(usize, Side),
+    /// Simple bound of variable `i` (see [`Solver::solve_with_bounds`]), with the active side.
+    Bound(usize, Side),
 }
 
 /// A dense strictly convex QP set up once (H factorized) and solved many times.
@@ -188,8 +225,11 @@ pub struct Solver {
     mc: usize,
     /// Cholesky factor L of H (lower).
     l: DMatrix<f64>,
-    /// Rows of M = [Aₑ; C]L⁻ᵀ, stored transposed (column k = row k of M), n × (me + mc).
+    /// Rows of M = [Aₑ; C; I]L⁻ᵀ, stored transposed (column k = row k of M), n × (me + mc + n).
+    /// Constraint me + mc + i is the simple bound of x_i; its column L⁻¹eᵢ is zero above row i.
     mt: DMatrix<f64>,
+    /// Simple bounds given in this solve (else constraints me + mc.. are skipped).
+    bounds_on: bool,
     /// ‖row k of M‖².
     row_norm2: Vec<f64>,
     /// Per constraint k: lower / upper bound of M_k v (shifted by the unconstrained solution).
@@ -218,7 +258,15 @@ pub struct Solver {
     x: DVector<f64>,
     y_eq: DVector<f64>,
     y_row: DVector<f64>,
+    y_bound: DVector<f64>,
     x_free: DVector<f64>,
+    /// L⁻ᵀL⁻¹f (so x = L⁻ᵀv − xw); the shift of the simple bounds.
+    xw: DVector<f64>,
+    /// Best primal iterate of the current solve (smallest violation) and its violation.
+    best_v: DVector<f64>,
+    best_viol: f64,
+    /// Violation of the last iterate (differs from `violation` only after `IterationLimit`).
+    last_viol: f64,
     active: Vec<Active>,
     iterations: usize,
     violation: f64,
@@ -234,6 +282,55 @@ fn check_finite(matrix: &'static str, m: &DMatrix<f64>) -> Result<(), InputError
         }
     }
     Ok(())
+}
+
+/// a·b with four accumulators (no bounds checks in the loop).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut acc = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+/// y ← L⁻¹y (L lower triangular, column-major), column-oriented.
+fn solve_l(l: &DMatrix<f64>, y: &mut [f64]) {
+    let n = y.len();
+    let ls = l.as_slice();
+    for j in 0..n {
+        let yj = y[j] / ls[j * n + j];
+        y[j] = yj;
+        for (yi, lij) in y[j + 1..].iter_mut().zip(&ls[j * n + j + 1..(j + 1) * n]) {
+            *yi -= lij * yj;
+        }
+    }
+}
+
+/// y ← L⁻ᵀy (L lower triangular, column-major), by contiguous column dot products.
+fn solve_lt(l: &DMatrix<f64>, y: &mut [f64]) {
+    let n = y.len();
+    let ls = l.as_slice();
+    for i in (0..n).rev() {
+        let (head, tail) = y.split_at_mut(i + 1);
+        head[i] = (head[i] - dot(&ls[i * n + i + 1..(i + 1) * n], tail)) / ls[i * n + i];
+    }
+}
+
+/// |t| if finite, else 0.
+fn finite_abs(t: f64) -> f64 {
+    if t.is_finite() {
+        t.abs()
+    } else {
+        0.0
+    }
 }
 
 fn check_dims(
@@ -312,40 +409,60 @@ impl Solver {
         let me = a_eq.nrows();
         let mc = c.nrows();
         let mtot = me + mc;
-        let kmax = n.min(mtot).max(1);
+        let kmax = n;
+        let mall = mtot + n;
         let mut s = Self {
             settings,
             n,
             me,
             mc,
             l,
-            mt: DMatrix::zeros(n, mtot),
-            row_norm2: vec![0.0; mtot],
-            lo: vec![0.0; mtot],
-            hi: vec![0.0; mtot],
-            scale: vec![1.0; mtot],
-            is_eq: vec![false; mtot],
+            mt: DMatrix::zeros(n, mall),
+            bounds_on: false,
+            row_norm2: vec![0.0; mall],
+            lo: vec![0.0; mall],
+            hi: vec![0.0; mall],
+            scale: vec![1.0; mall],
+            is_eq: vec![false; mall],
             w: Vec::with_capacity(kmax + 1),
             sgn: Vec::with_capacity(kmax + 1),
             lam: Vec::with_capacity(kmax + 1),
             lam_star: vec![0.0; kmax + 1],
             dir: vec![0.0; kmax + 1],
-            in_w: vec![false; mtot],
+            in_w: vec![false; mall],
             ldl: vec![0.0; (kmax + 1) * (kmax + 1)],
             piv: vec![0.0; kmax + 1],
             tmp: vec![0.0; kmax + 1],
             kmax,
             factor_valid: false,
             v: DVector::zeros(n),
-            mv: DVector::zeros(mtot),
+            mv: DVector::zeros(mall),
             x: DVector::zeros(n),
             y_eq: DVector::zeros(me),
             y_row: DVector::zeros(mc),
+            y_bound: DVector::zeros(n),
             x_free: DVector::zeros(n),
+            xw: DVector::zeros(n),
+            best_v: DVector::zeros(n),
+            best_viol: 0.0,
+            last_viol: 0.0,
             active: Vec::with_capacity(kmax + 1),
             iterations: 0,
             violation: 0.0,
         };
+        // Bound columns L⁻¹eᵢ (forward substitution from row i), once.
+        for i in 0..n {
+            let k = mtot + i;
+            s.mt[(i, k)] = 1.0 / s.l[(i, i)];
+            for r in i + 1..n {
+                let mut t = 0.0;
+                for j in i..r {
+                    t -= s.l[(r, j)] * s.mt[(j, k)];
+                }
+                s.mt[(r, k)] = t / s.l[(r, r)];
+            }
+            s.row_norm2[k] = s.mt.column(k).rows(i, n - i).norm_squared();
+        }
         s.update_constraints(a_eq, c)?;
         Ok(s)
     }
@@ -395,8 +512,34 @@ impl Solver {
         l: &DVector<f64>,
         u: &DVector<f64>,
     ) -> Status {
+        self.solve_inner(f, b_eq, l, u, None)
+    }
+
+    /// [`Solver::solve`] with simple bounds `lb` ≤ x ≤ `ub` (n each; `lb[i] = −∞`, `ub[i] = +∞`
+    /// and `lb[i] = ub[i]` allowed), handled more cheaply than identity rows of C (see the crate
+    /// docs). Warm-starts from the previous active set. Allocates nothing.
+    pub fn solve_with_bounds(
+        &mut self,
+        f: &DVector<f64>,
+        b_eq: &DVector<f64>,
+        l: &DVector<f64>,
+        u: &DVector<f64>,
+        lb: &DVector<f64>,
+        ub: &DVector<f64>,
+    ) -> Status {
+        self.solve_inner(f, b_eq, l, u, Some((lb, ub)))
+    }
+
+    fn solve_inner(
+        &mut self,
+        f: &DVector<f64>,
+        b_eq: &DVector<f64>,
+        l: &DVector<f64>,
+        u: &DVector<f64>,
+        bounds: Option<(&DVector<f64>, &DVector<f64>)>,
+    ) -> Status {
         self.iterations = 0;
-        if let Err(e) = self.load(f, b_eq, l, u) {
+        if let Err(e) = self.load(f, b_eq, l, u, bounds) {
             return Status::InvalidInput(e);
         }
         let status = self.run();
@@ -409,6 +552,7 @@ impl Solver {
         b_eq: &DVector<f64>,
         l: &DVector<f64>,
         u: &DVector<f64>,
+        bounds: Option<(&DVector<f64>, &DVector<f64>)>,
     ) -> Result<(), InputError> {
         let (n, me, mc) = (self.n, self.me, self.mc);
         check_dims("f", f.shape(), n, 1)?;
@@ -433,16 +577,24 @@ impl Solver {
                 return Err(InputError::CrossedBounds { row: i, lower: l[i], upper: u[i] });
             }
         }
-        // w0 = L⁻¹f; the unconstrained v-problem has v = Lᵀx + w0, x_free = −L⁻ᵀw0.
-        let w0 = &mut self.x_free;
-        w0.copy_from(f);
-        for i in 0..n {
-            let mut s = w0[i];
-            for j in 0..i {
-                s -= self.l[(i, j)] * w0[j];
+        if let Some((lb, ub)) = bounds {
+            check_dims("lb", lb.shape(), n, 1)?;
+            check_dims("ub", ub.shape(), n, 1)?;
+            for i in 0..n {
+                if lb[i].is_nan() || lb[i] == f64::INFINITY {
+                    return Err(InputError::NonFinite { matrix: "lb", row: i, col: 0, value: lb[i] });
+                }
+                if ub[i].is_nan() || ub[i] == f64::NEG_INFINITY {
+                    return Err(InputError::NonFinite { matrix: "ub", row: i, col: 0, value: ub[i] });
+                }
+                if lb[i] > ub[i] {
+                    return Err(InputError::CrossedVariableBounds { index: i, lower: lb[i], upper: ub[i] });
+                }
             }
-            w0[i] = s / self.l[(i, i)];
         }
+        // w0 = L⁻¹f; the unconstrained v-problem has v = Lᵀx + w0, x_free = −L⁻ᵀw0.
+        self.x_free.copy_from(f);
+        solve_l(&self.l, self.x_free.as_mut_slice());
         // Row k: a_k x = a_k L⁻ᵀ (v − w0) = M_k v − M_k w0.
         for k in 0..me + mc {
             let shift = self.mt.column(k).dot(&self.x_free);
@@ -459,6 +611,31 @@ impl Solver {
             self.is_eq[k] = k < me || lo == hi;
             self.scale[k] = 1.0 + sc + shift.abs();
         }
+        // Simple bound i: x_i = (L⁻ᵀv)_i − xw_i with xw = L⁻ᵀw0.
+        let mg = me + mc;
+        self.bounds_on = bounds.is_some();
+        match bounds {
+            Some((lb, ub)) => {
+                self.xw.copy_from(&self.x_free);
+                solve_lt(&self.l, self.xw.as_mut_slice());
+                for i in 0..n {
+                    let (a, b, shift) = (lb[i], ub[i], self.xw[i]);
+                    let sc = finite_abs(a).max(finite_abs(b));
+                    self.lo[mg + i] = a + shift;
+                    self.hi[mg + i] = b + shift;
+                    self.is_eq[mg + i] = a == b;
+                    self.scale[mg + i] = 1.0 + sc + shift.abs();
+                }
+            }
+            None => {
+                for k in mg..mg + n {
+                    self.lo[k] = f64::NEG_INFINITY;
+                    self.hi[k] = f64::INFINITY;
+                    self.is_eq[k] = false;
+                    self.scale[k] = 1.0;
+                }
+            }
+        }
         Ok(())
     }
 
@@ -471,9 +648,41 @@ impl Solver {
         }
     }
 
+    /// First possibly nonzero entry of column k of `mt` (bound columns are zero above i).
+    fn start(&self, k: usize) -> usize {
+        k.saturating_sub(self.me + self.mc)
+    }
+
+    /// Constraints checked in this solve (the simple bounds only if given).
+    fn m_active(&self) -> usize {
+        self.me + self.mc + if self.bounds_on { self.n } else { 0 }
+    }
+
     /// Signed Gram entry ⟨s_a M_a, s_b M_b⟩.
     fn gram(&self, a: usize, sa: f64, b: usize, sb: f64) -> f64 {
-        sa * sb * self.mt.column(a).dot(&self.mt.column(b))
+        let (s, n) = (self.start(a).max(self.start(b)), self.n);
+        sa * sb * self.mt.column(a).rows(s, n - s).dot(&self.mt.column(b).rows(s, n - s))
+    }
+
+    /// `mv` = Mv: a product for the general rows, one triangular solve (x + xw = L⁻ᵀv) for the
+    /// simple bounds.
+    fn compute_mv(&mut self) {
+        let (mg, n) = (self.me + self.mc, self.n);
+        self.mv.rows_mut(0, mg).gemv_tr(1.0, &self.mt.columns(0, mg), &self.v, 0.0);
+        if self.bounds_on {
+            let t = &mut self.mv.as_mut_slice()[mg..mg + n];
+            t.copy_from_slice(self.v.as_slice());
+            solve_lt(&self.l, t);
+        }
+    }
+
+    /// Largest violation of the current `mv` over the checked constraints (≥ 0).
+    fn current_violation(&self) -> f64 {
+        let mut viol: f64 = 0.0;
+        for k in 0..self.m_active() {
+            viol = viol.max(self.mv[k] - self.hi[k]).max(self.lo[k] - self.mv[k]);
+        }
+        viol
     }
 
     /// Computes row `p` of the LDLᵀ factor for working entry p (entries < p factorized).
@@ -546,6 +755,19 @@ impl Solver {
     }
 
     fn run(&mut self) -> Status {
+        let status = self.run_iterations();
+        if status == Status::IterationLimit {
+            self.last_viol = self.current_violation();
+            if self.best_viol < self.last_viol {
+                // Report the best iterate instead of the last.
+                self.v.copy_from(&self.best_v);
+                self.compute_mv();
+            }
+        }
+        status
+    }
+
+    fn run_iterations(&mut self) -> Status {
         // Warm start from the previous working set with λ = 0: entries whose bound is now infinite
         // (or whose row kind changed) leave; the factorization is rebuilt from the first change.
         let mut first = if self.factor_valid { self.w.len() } else { 0 };
@@ -562,6 +784,8 @@ impl Solver {
         // The primal iterate starts at the unconstrained minimum (λ = 0).
         self.v.fill(0.0);
         self.mv.fill(0.0);
+        self.best_v.fill(0.0);
+        self.best_viol = self.current_violation();
         let mut i = first;
         while i < self.w.len() {
             let (k, s) = (self.w[i], self.sgn[i]);
@@ -577,7 +801,7 @@ impl Solver {
             self.lam[i] = 0.0;
             i += 1;
         }
-        let mtot = self.me + self.mc;
+        let mtot = self.m_active();
         loop {
             if self.iterations >= self.settings.max_iterations {
                 return Status::IterationLimit;
@@ -616,18 +840,22 @@ impl Solver {
                 self.lam[i] =
                     self.lam_star[i].max(if self.is_eq[self.w[i]] { f64::NEG_INFINITY } else { 0.0 });
                 let c = -self.lam[i] * self.sgn[i];
-                self.v.axpy(c, &self.mt.column(self.w[i]), 1.0);
+                let (wk, n) = (self.w[i], self.n);
+                let s = self.start(wk);
+                self.v.rows_mut(s, n - s).axpy(c, &self.mt.column(wk).rows(s, n - s), 1.0);
             }
-            self.mv.gemv_tr(1.0, &self.mt, &self.v, 0.0);
-            // Most violated constraint (relative to its scale).
+            self.compute_mv();
+            // Most violated constraint (relative to its scale); largest absolute violation.
             let mut best = 0.0;
             let mut add = usize::MAX;
             let mut add_s = 0.0;
+            let mut viol: f64 = 0.0;
             for j in 0..mtot {
+                let (up, down) = (self.mv[j] - self.hi[j], self.lo[j] - self.mv[j]);
+                viol = viol.max(up).max(down);
                 if self.in_w[j] {
                     continue;
                 }
-                let (up, down) = (self.mv[j] - self.hi[j], self.lo[j] - self.mv[j]);
                 let tol = self.settings.primal_tolerance * self.scale[j];
                 if up > tol && up / self.scale[j] > best {
                     best = up / self.scale[j];
@@ -638,6 +866,10 @@ impl Solver {
                     add = j;
                     add_s = -1.0;
                 }
+            }
+            if viol < self.best_viol {
+                self.best_viol = viol;
+                self.best_v.copy_from(&self.v);
             }
             if add == usize::MAX {
                 return Status::Solved;
@@ -696,48 +928,49 @@ impl Solver {
 
     fn finish(&mut self, status: Status) -> Status {
         // x = L⁻ᵀ(v − w0).
-        let n = self.n;
-        for i in 0..n {
-            self.x[i] = self.v[i] - self.x_free[i];
-        }
-        for i in (0..n).rev() {
-            let mut s = self.x[i];
-            for j in i + 1..n {
-                s -= self.l[(j, i)] * self.x[j];
+        let (n, mg) = (self.n, self.me + self.mc);
+        if self.bounds_on {
+            // mv holds L⁻ᵀv for the bounds already.
+            for i in 0..n {
+                self.x[i] = self.mv[mg + i] - self.xw[i];
             }
-            self.x[i] = s / self.l[(i, i)];
+        } else {
+            for i in 0..n {
+                self.x[i] = self.v[i] - self.x_free[i];
+            }
+            solve_lt(&self.l, self.x.as_mut_slice());
         }
         self.y_eq.fill(0.0);
         self.y_row.fill(0.0);
+        self.y_bound.fill(0.0);
         self.active.clear();
         for i in 0..self.w.len() {
             let (k, s) = (self.w[i], self.sgn[i]);
             let y = s * self.lam[i];
+            let side = if self.is_eq[k] {
+                Side::Equal
+            } else if s > 0.0 {
+                Side::Upper
+            } else {
+                Side::Lower
+            };
             if k < self.me {
                 self.y_eq[k] = y;
                 self.active.push(Active::Eq(k));
-            } else {
+            } else if k < mg {
                 self.y_row[k - self.me] = y;
-                let side = if self.is_eq[k] {
-                    Side::Equal
-                } else if s > 0.0 {
-                    Side::Upper
-                } else {
-                    Side::Lower
-                };
                 self.active.push(Active::Row(k - self.me, side));
+            } else {
+                self.y_bound[k - mg] = y;
+                self.active.push(Active::Bound(k - mg, side));
             }
         }
         // Largest absolute violation of the returned x (in v coordinates; `mv` = Mv always).
-        let mut viol: f64 = 0.0;
-        for k in 0..self.me + self.mc {
-            viol = viol.max(self.mv[k] - self.hi[k]).max(self.lo[k] - self.mv[k]);
-        }
-        self.violation = viol;
+        self.violation = self.current_violation();
         status
     }
 
-    /// The solution (or, after `IterationLimit`, the last iterate).
+    /// The solution (or, after `IterationLimit`, the iterate with the smallest violation).
     pub fn x(&self) -> &DVector<f64> {
         &self.x
     }
@@ -748,6 +981,11 @@ impl Solver {
     /// Multipliers of the rows of C: ≥ 0 with the upper side active, ≤ 0 with the lower, 0 inactive.
     pub fn row_multipliers(&self) -> &DVector<f64> {
         &self.y_row
+    }
+    /// Multipliers of the simple bounds of [`Solver::solve_with_bounds`] (zero after
+    /// [`Solver::solve`]): ≥ 0 with xᵢ = ubᵢ active, ≤ 0 with xᵢ = lbᵢ active, 0 inactive.
+    pub fn bound_multipliers(&self) -> &DVector<f64> {
+        &self.y_bound
     }
     /// The active set of the last solve (the warm start of the next).
     pub fn active_set(&self) -> &[Active] {
@@ -764,5 +1002,36 @@ impl Solver {
     /// Number of variables n.
     pub fn num_variables(&self) -> usize {
         self.n
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// After `IterationLimit` the reported violation is the best seen, never above the last
+    /// iterate's (kept privately in `last_viol`).
+    #[test]
+    fn iteration_limit_reports_no_worse_than_the_last_iterate() {
+        // min ½‖x‖² − 10·1ᵀx s.t. many rows aᵢx ≤ 1, with growing iteration caps.
+        let n = 12;
+        let h = DMatrix::<f64>::identity(n, n);
+        let c = DMatrix::from_fn(40, n, |i, j| (((i * 7 + j * 13) % 11) as f64 - 3.0) / 5.0);
+        let (l, u) = (DVector::from_element(40, f64::NEG_INFINITY), DVector::from_element(40, 1.0));
+        let f = DVector::from_element(n, -10.0);
+        let b = DVector::zeros(0);
+        let mut strictly_better = 0;
+        for cap in 1..40 {
+            let settings = Settings { max_iterations: cap, ..Settings::default() };
+            let mut s = Solver::new(&h, &DMatrix::zeros(0, n), &c, settings).unwrap();
+            if s.solve(&f, &b, &l, &u) != Status::IterationLimit {
+                break;
+            }
+            assert!(s.violation() <= s.last_viol, "cap {cap}");
+            if s.violation() < s.last_viol {
+                strictly_better += 1;
+            }
+        }
+        assert!(strictly_better > 0);
     }
 }

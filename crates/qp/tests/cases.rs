@@ -225,6 +225,38 @@ fn iteration_limit_returns_the_iterate_and_its_violation() {
 }
 
 #[test]
+fn iteration_limit_returns_the_best_iterate() {
+    // A problem that needs many iterations, stopped at every cap below that count.
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let qp = random_feasible(&mut rng, 30, 5, 100, 30);
+    let mut full = Solver::new(&qp.h, &qp.a_eq, &qp.c, Settings::default()).unwrap();
+    assert_eq!(full.solve(&qp.f, &qp.b_eq, &qp.l, &qp.u), Status::Solved);
+    let needed = full.iterations();
+    assert!(needed >= 20, "only {needed} iterations");
+    let mut previous = f64::INFINITY;
+    for cap in 1..needed {
+        let settings = Settings { max_iterations: cap, ..Settings::default() };
+        let mut s = Solver::new(&qp.h, &qp.a_eq, &qp.c, settings).unwrap();
+        assert_eq!(s.solve(&qp.f, &qp.b_eq, &qp.l, &qp.u), Status::IterationLimit, "cap {cap}");
+        // The violation of x() itself, from the problem data.
+        let x = s.x();
+        let mut viol: f64 = 0.0;
+        let (ax, cx) = (&qp.a_eq * x, &qp.c * x);
+        for i in 0..ax.len() {
+            viol = viol.max((ax[i] - qp.b_eq[i]).abs());
+        }
+        for i in 0..cx.len() {
+            viol = viol.max(cx[i] - qp.u[i]).max(qp.l[i] - cx[i]);
+        }
+        let tol = 1e-9 * (1.0 + viol);
+        assert!((viol - s.violation()).abs() <= tol, "cap {cap}: {viol:e} vs {:e}", s.violation());
+        // The best over a growing set of iterates never increases (the last iterate's does).
+        assert!(s.violation() <= previous, "cap {cap}: {:e} > {previous:e}", s.violation());
+        previous = s.violation();
+    }
+}
+
+#[test]
 fn update_constraints_and_warm_start() {
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     for case in 0..100 {
