@@ -566,31 +566,19 @@ impl Solver {
                 }
             }
         }
-        for i in 0..mc {
-            if l[i].is_nan() || l[i] == f64::INFINITY {
-                return Err(InputError::NonFinite { matrix: "l", row: i, col: 0, value: l[i] });
-            }
-            if u[i].is_nan() || u[i] == f64::NEG_INFINITY {
-                return Err(InputError::NonFinite { matrix: "u", row: i, col: 0, value: u[i] });
-            }
-            if l[i] > u[i] {
-                return Err(InputError::CrossedBounds { row: i, lower: l[i], upper: u[i] });
-            }
-        }
+        check_interval(("l", "u"), l, u, |row, lower, upper| InputError::CrossedBounds {
+            row,
+            lower,
+            upper,
+        })?;
         if let Some((lb, ub)) = bounds {
             check_dims("lb", lb.shape(), n, 1)?;
             check_dims("ub", ub.shape(), n, 1)?;
-            for i in 0..n {
-                if lb[i].is_nan() || lb[i] == f64::INFINITY {
-                    return Err(InputError::NonFinite { matrix: "lb", row: i, col: 0, value: lb[i] });
-                }
-                if ub[i].is_nan() || ub[i] == f64::NEG_INFINITY {
-                    return Err(InputError::NonFinite { matrix: "ub", row: i, col: 0, value: ub[i] });
-                }
-                if lb[i] > ub[i] {
-                    return Err(InputError::CrossedVariableBounds { index: i, lower: lb[i], upper: ub[i] });
-                }
-            }
+            check_interval(("lb", "ub"), lb, ub, |index, lower, upper| InputError::CrossedVariableBounds {
+                index,
+                lower,
+                upper,
+            })?;
         }
         // w0 = L⁻¹f; the unconstrained v-problem has v = Lᵀx + w0, x_free = −L⁻ᵀw0.
         self.x_free.copy_from(f);
@@ -1003,6 +991,28 @@ impl Solver {
     pub fn num_variables(&self) -> usize {
         self.n
     }
+}
+
+/// Lower/upper bound vectors are usable: no NaN, no lower = +∞ or upper = −∞, lower ≤ upper
+/// (`crossed` builds the error for the last case, which differs for rows and variables).
+fn check_interval(
+    names: (&'static str, &'static str),
+    lo: &DVector<f64>,
+    hi: &DVector<f64>,
+    crossed: impl Fn(usize, f64, f64) -> InputError,
+) -> Result<(), InputError> {
+    for (i, (&l, &u)) in lo.iter().zip(hi.iter()).enumerate() {
+        if l.is_nan() || l == f64::INFINITY {
+            return Err(InputError::NonFinite { matrix: names.0, row: i, col: 0, value: l });
+        }
+        if u.is_nan() || u == f64::NEG_INFINITY {
+            return Err(InputError::NonFinite { matrix: names.1, row: i, col: 0, value: u });
+        }
+        if l > u {
+            return Err(crossed(i, l, u));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
