@@ -721,20 +721,27 @@ impl Solver {
     /// Removes working entry p and refactors the rows after it. A remaining row that became
     /// numerically dependent (impossible in exact arithmetic) is dropped too, with its multiplier.
     fn remove(&mut self, p: usize) {
-        self.in_w[self.w[p]] = false;
-        self.w.remove(p);
-        self.sgn.remove(p);
-        self.lam.remove(p);
-        let mut i = p;
+        self.drop_entry(p);
+        self.refactor_from(p);
+    }
+
+    /// Takes working entry i (and its multiplier) out of the working set.
+    fn drop_entry(&mut self, i: usize) {
+        self.in_w[self.w[i]] = false;
+        self.w.remove(i);
+        self.sgn.remove(i);
+        self.lam.remove(i);
+    }
+
+    /// Refactors the working rows from position i on. A row whose active bound is infinite, or
+    /// that became numerically dependent (impossible in exact arithmetic for a subset of
+    /// independent rows), is dropped with its multiplier.
+    fn refactor_from(&mut self, mut i: usize) {
         while i < self.w.len() {
             let (k, s) = (self.w[i], self.sgn[i]);
-            let d = self.factor_row(i, k, s);
+            let d = if self.bound(k, s).is_finite() { self.factor_row(i, k, s) } else { 0.0 };
             if self.is_dependent(d, k) {
-                // Cannot happen in exact arithmetic (a subset of independent rows); drop it.
-                self.in_w[k] = false;
-                self.w.remove(i);
-                self.sgn.remove(i);
-                self.lam.remove(i);
+                self.drop_entry(i);
                 continue;
             }
             self.piv[i] = d;
@@ -774,21 +781,7 @@ impl Solver {
         self.mv.fill(0.0);
         self.best_v.fill(0.0);
         self.best_viol = self.current_violation();
-        let mut i = first;
-        while i < self.w.len() {
-            let (k, s) = (self.w[i], self.sgn[i]);
-            let d = if self.bound(k, s).is_finite() { self.factor_row(i, k, s) } else { 0.0 };
-            if self.is_dependent(d, k) {
-                self.in_w[k] = false;
-                self.w.remove(i);
-                self.sgn.remove(i);
-                self.lam.remove(i);
-                continue;
-            }
-            self.piv[i] = d;
-            self.lam[i] = 0.0;
-            i += 1;
-        }
+        self.refactor_from(first);
         let mtot = self.m_active();
         loop {
             if self.iterations >= self.settings.max_iterations {
