@@ -228,13 +228,18 @@ impl PlanarCircle {
     }
 }
 
+/// The planar3 task layout of RT1–RT3: level 1 `ee` [x, y], level 2 q1.
+fn planar_template() -> ReferenceSample {
+    ReferenceSample {
+        time: 0.0,
+        joint: None,
+        tasks: vec![position_task("ee_xy", "ee", &[0, 1], 1), joint_task("q1", 0, 2)],
+    }
+}
+
 impl Reference for PlanarCircle {
     fn template(&self) -> ReferenceSample {
-        ReferenceSample {
-            time: 0.0,
-            joint: None,
-            tasks: vec![position_task("ee_xy", "ee", &[0, 1], 1), joint_task("q1", 0, 2)],
-        }
+        planar_template()
     }
 
     fn sample(&self, t: f64, out: &mut ReferenceSample) {
@@ -415,11 +420,7 @@ impl Rt3 {
 
 impl Reference for Rt3 {
     fn template(&self) -> ReferenceSample {
-        ReferenceSample {
-            time: 0.0,
-            joint: None,
-            tasks: vec![position_task("ee_xy", "ee", &[0, 1], 1), joint_task("q1", 0, 2)],
-        }
+        planar_template()
     }
 
     fn sample(&self, t: f64, out: &mut ReferenceSample) {
