@@ -363,28 +363,28 @@ fn g_bar(spec: &Option<ScalarOrVec>, s: &Scenario, n: usize) -> ExperimentResult
     }
 }
 
-fn or_default(spec: &Option<ScalarOrVec>, key: &str, n: usize, default: f64) -> ExperimentResult<Vec<f64>> {
+/// The scenario's value, or `default` (one per joint, or one value for all joints).
+fn or_default(
+    spec: &Option<ScalarOrVec>,
+    key: &str,
+    n: usize,
+    default: &[f64],
+) -> ExperimentResult<Vec<f64>> {
     match spec {
         Some(v) => v.expand(key, n),
-        None => Ok(vec![default; n]),
+        None if default.len() == n => Ok(default.to_vec()),
+        None => Ok(vec![default[0]; n]),
     }
 }
 
 fn asmc(spec: &AsmcSpec, d: AsmcConfig, s: &Scenario, n: usize) -> ExperimentResult<Box<dyn Controller>> {
-    let pick = |v: &Option<ScalarOrVec>, key: &str, default: &[f64]| -> ExperimentResult<Vec<f64>> {
-        match v {
-            Some(v) => v.expand(key, n),
-            None if default.len() == n => Ok(default.to_vec()),
-            None => Ok(vec![default[0]; n]),
-        }
-    };
     Ok(Box::new(Asmc::new(AsmcConfig {
         g_bar: g_bar(&spec.g_bar, s, n)?,
-        kp: pick(&spec.kp, "controller.kp", &d.kp)?,
-        kd: pick(&spec.kd, "controller.kd", &d.kd)?,
-        alpha: pick(&spec.alpha, "controller.alpha", &d.alpha)?,
-        phi: pick(&spec.phi, "controller.phi", &d.phi)?,
-        setting_bound: pick(&spec.setting_bound, "controller.setting_bound", &d.setting_bound)?,
+        kp: or_default(&spec.kp, "controller.kp", n, &d.kp)?,
+        kd: or_default(&spec.kd, "controller.kd", n, &d.kd)?,
+        alpha: or_default(&spec.alpha, "controller.alpha", n, &d.alpha)?,
+        phi: or_default(&spec.phi, "controller.phi", n, &d.phi)?,
+        setting_bound: or_default(&spec.setting_bound, "controller.setting_bound", n, &d.setting_bound)?,
         k0: vec![d.k_min; n],
         sample_time: s.sample_time,
         ..d
@@ -411,8 +411,8 @@ fn controller(s: &Scenario, model: &Model, torque_limit: &[f64]) -> ExperimentRe
                 None => d.gamma.clone(),
             };
             let cfg = AbsConfig {
-                k1: or_default(k1, "controller.k1", n, 8.0)?,
-                k2: or_default(k2, "controller.k2", n, 8.0)?,
+                k1: or_default(k1, "controller.k1", n, &[8.0])?,
+                k2: or_default(k2, "controller.k2", n, &[8.0])?,
                 gamma,
                 sample_time: s.sample_time,
                 ..d
@@ -434,22 +434,22 @@ fn controller(s: &Scenario, model: &Model, torque_limit: &[f64]) -> ExperimentRe
             Box::new(ComputedTorque::new(
                 m,
                 ComputedTorqueConfig {
-                    kp: or_default(kp, "controller.kp", n, 64.0)?,
-                    kd: or_default(kd, "controller.kd", n, 16.0)?,
+                    kp: or_default(kp, "controller.kp", n, &[64.0])?,
+                    kd: or_default(kd, "controller.kd", n, &[16.0])?,
                     torque_limit: torque_limit.to_vec(),
                 },
             )?)
         }
         ControllerSpec::Ibs { g_bar: g, k1, k2 } => Box::new(Ibs::new(IbsConfig {
             g_bar: g_bar(g, s, n)?,
-            k1: or_default(k1, "controller.k1", n, 8.0)?,
-            k2: or_default(k2, "controller.k2", n, 8.0)?,
+            k1: or_default(k1, "controller.k1", n, &[8.0])?,
+            k2: or_default(k2, "controller.k2", n, &[8.0])?,
             torque_limit: torque_limit.to_vec(),
         })?),
         ControllerSpec::Tdc { g_bar: g, kp, kd } => Box::new(Ibs::tdc(TdcConfig {
             g_bar: g_bar(g, s, n)?,
-            kp: or_default(kp, "controller.kp", n, 64.0)?,
-            kd: or_default(kd, "controller.kd", n, 16.0)?,
+            kp: or_default(kp, "controller.kp", n, &[64.0])?,
+            kd: or_default(kd, "controller.kd", n, &[16.0])?,
             torque_limit: torque_limit.to_vec(),
         })?),
         ControllerSpec::Aismc {
@@ -486,8 +486,8 @@ fn controller(s: &Scenario, model: &Model, torque_limit: &[f64]) -> ExperimentRe
             };
             Box::new(Aismc::new(AismcConfig {
                 g_bar: g_bar(g, s, n)?,
-                k1: or_default(k1, "controller.k1", n, 8.0)?,
-                k2: or_default(k2, "controller.k2", n, 8.0)?,
+                k1: or_default(k1, "controller.k1", n, &[8.0])?,
+                k2: or_default(k2, "controller.k2", n, &[8.0])?,
                 q_weight: q_weight.unwrap_or(d.q_weight),
                 r_weight: r_weight.unwrap_or(d.r_weight),
                 lqr: lqr.unwrap_or(true),
