@@ -30,7 +30,7 @@ fn bench(c: &mut Criterion) {
     let mut meas = Measurement::zeros(3);
     let mut target = JointTarget::zeros(3);
     target.q.copy_from_slice(&[0.1, -0.2, 0.7]);
-    let reference = ReferenceSample { time: 0.0, joint: Some(target), tasks: vec![] };
+    let reference = ReferenceSample { time: 0.0, joint: Some(target), tasks: vec![], preview: vec![] };
     let mut g = c.benchmark_group("planar3");
     for mut ctl in controllers {
         let name = ctl.name().to_string();

@@ -388,7 +388,8 @@ mod tests {
         let mut a = ctl(Barrier::Proposed);
         let mut m = Measurement::zeros(3);
         m.q[0] = 0.01;
-        let r = ReferenceSample { time: 0.0, joint: Some(JointTarget::zeros(3)), tasks: vec![] };
+        let r =
+            ReferenceSample { time: 0.0, joint: Some(JointTarget::zeros(3)), tasks: vec![], preview: vec![] };
         let tau = a.step(&m, &r).unwrap().clone();
         assert_eq!(a.sliding().abs().max(), 0.0);
         // IBS: M̄(−K_P e₁ − K_D ė₁) with e₂ = k₁e₁; LQR: −K X.
@@ -403,7 +404,8 @@ mod tests {
         let mut c = AismcConfig::dissertation(1e-3, vec![1e6; 3]);
         c.lqr = false;
         let mut a = Aismc::new(c).unwrap();
-        let r = ReferenceSample { time: 0.0, joint: Some(JointTarget::zeros(3)), tasks: vec![] };
+        let r =
+            ReferenceSample { time: 0.0, joint: Some(JointTarget::zeros(3)), tasks: vec![], preview: vec![] };
         let mut m = Measurement::zeros(3);
         a.step(&m, &r).unwrap();
         assert_eq!(a.r[0], 0.0);

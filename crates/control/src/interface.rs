@@ -129,6 +129,58 @@ pub struct ReferenceSample {
     pub joint: Option<JointTarget>,
     /// Task-space targets in priority order (level 1 first).
     pub tasks: Vec<TaskTarget>,
+    /// Future samples at `time + i·T_s`, i = 1, 2, …, for predictive controllers: the closed
+    /// loop fills as many as [`Controller::preview`] asks for (their own `preview` is empty).
+    /// Empty for controllers that need none.
+    pub preview: Vec<ReferenceSample>,
+}
+
+impl ReferenceSample {
+    /// A sample with a joint target and nothing else.
+    pub fn joint(time: f64, target: JointTarget) -> Self {
+        Self { time, joint: Some(target), tasks: Vec::new(), preview: Vec::new() }
+    }
+
+    /// A sample with task targets and nothing else.
+    pub fn tasks(time: f64, tasks: Vec<TaskTarget>) -> Self {
+        Self { time, joint: None, tasks, preview: Vec::new() }
+    }
+}
+
+/// One QP a controller solved in its last step, borrowed from the controller's buffers: the
+/// problem min ½xᵀHx + fᵀx s.t. Aₑx = bₑ, l ≤ Cx ≤ u, lb ≤ x ≤ ub of [`tdectl_qp`], and what came
+/// out. Lets a runner dump the QPs for replay in another solver.
+#[derive(Debug)]
+pub struct QpSnapshot<'a> {
+    /// Which QP of the controller, e.g. `impc` or `impc_soft`: H, Aₑ and C are the same for every
+    /// snapshot of one name when `constant_matrices` is set.
+    pub name: &'a str,
+    /// Whether H, Aₑ and C stay the same from step to step (only f and the bounds change).
+    pub constant_matrices: bool,
+    /// Hessian.
+    pub h: &'a nalgebra::DMatrix<f64>,
+    /// Linear term.
+    pub f: &'a DVector<f64>,
+    /// Equality matrix (0 rows when there is none).
+    pub a_eq: &'a nalgebra::DMatrix<f64>,
+    /// Equality right-hand side.
+    pub b_eq: &'a DVector<f64>,
+    /// Constraint rows.
+    pub c: &'a nalgebra::DMatrix<f64>,
+    /// Lower row bounds (−∞ allowed).
+    pub l: &'a DVector<f64>,
+    /// Upper row bounds (+∞ allowed).
+    pub u: &'a DVector<f64>,
+    /// Lower variable bounds.
+    pub lb: &'a DVector<f64>,
+    /// Upper variable bounds.
+    pub ub: &'a DVector<f64>,
+    /// The solution (or best iterate).
+    pub x: &'a DVector<f64>,
+    /// Solver status.
+    pub status: tdectl_qp::Status,
+    /// Active-set iterations.
+    pub iterations: usize,
 }
 
 /// A controller: one call of [`Controller::step`] per sampling period. Parameters come from a
@@ -155,4 +207,13 @@ pub trait Controller: Send {
 
     /// Current values of those signals, written into `out` (length = `diagnostic_names().len()`).
     fn diagnostics(&self, _out: &mut [f64]) {}
+
+    /// How many future reference samples `step` wants in [`ReferenceSample::preview`] (0 for a
+    /// controller that does not predict).
+    fn preview(&self) -> usize {
+        0
+    }
+
+    /// Calls `visit` once for every QP solved in the last `step`, in the order solved.
+    fn visit_qps(&self, _visit: &mut dyn FnMut(&QpSnapshot<'_>)) {}
 }

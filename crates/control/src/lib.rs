@@ -14,10 +14,13 @@ mod common;
 pub mod computed_torque;
 mod error;
 pub mod ibs;
+pub mod impc;
 mod interface;
 pub mod pd;
 pub mod riccati;
 pub mod tde;
 
 pub use error::{ControlError, ControlResult};
-pub use interface::{Controller, JointTarget, Measurement, ReferenceSample, TaskKind, TaskTarget};
+pub use interface::{
+    Controller, JointTarget, Measurement, QpSnapshot, ReferenceSample, TaskKind, TaskTarget,
+};

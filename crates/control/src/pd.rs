@@ -89,7 +89,7 @@ mod tests {
         m.v[0] = -0.5;
         let mut t = JointTarget::zeros(2);
         t.q[1] = 1.0;
-        let r = ReferenceSample { time: 0.0, joint: Some(t), tasks: vec![] };
+        let r = ReferenceSample { time: 0.0, joint: Some(t), tasks: vec![], preview: vec![] };
         let tau = c.step(&m, &r).unwrap();
         assert!((tau[0] - (10.0 * -0.1 + 1.0 * 0.5)).abs() < 1e-15);
         assert_eq!(tau[1], 5.0, "20 N·m clamped to 5");
@@ -107,10 +107,11 @@ mod tests {
         let mut c = pd();
         let mut m = Measurement::zeros(2);
         m.v[1] = f64::NAN;
-        let r = ReferenceSample { time: 0.0, joint: Some(JointTarget::zeros(2)), tasks: vec![] };
+        let r =
+            ReferenceSample { time: 0.0, joint: Some(JointTarget::zeros(2)), tasks: vec![], preview: vec![] };
         let e = c.step(&m, &r).unwrap_err();
         assert!(e.to_string().contains("measurement.v"), "{e}");
-        let no_joint = ReferenceSample { time: 0.0, joint: None, tasks: vec![] };
+        let no_joint = ReferenceSample { time: 0.0, joint: None, tasks: vec![], preview: vec![] };
         assert!(c.step(&Measurement::zeros(2), &no_joint).is_err());
     }
 }

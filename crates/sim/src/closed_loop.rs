@@ -56,7 +56,6 @@ impl Default for LoopSettings {
 }
 
 /// What one period looked like, handed to the observer.
-#[derive(Debug)]
 pub struct StepRecord<'a> {
     /// Period index.
     pub k: usize,
@@ -80,6 +79,20 @@ pub struct StepRecord<'a> {
     pub step_time_ns: u64,
     /// The controller's diagnostics.
     pub diagnostics: &'a [f64],
+    /// The controller, after its step (e.g. to look at the QPs it solved).
+    pub controller: &'a dyn Controller,
+}
+
+impl std::fmt::Debug for StepRecord<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StepRecord")
+            .field("k", &self.k)
+            .field("time", &self.time)
+            .field("q_true", &self.q_true)
+            .field("tau_command", &self.tau_command)
+            .field("controller", &self.controller.name())
+            .finish_non_exhaustive()
+    }
 }
 
 /// How a run ended.
@@ -178,6 +191,9 @@ impl ClosedLoop<'_> {
         let dt = self.settings.dt;
         let steps = (self.settings.duration / dt).round() as usize;
         let mut sample = self.reference.template();
+        // Predictive controllers get their preview in the sample, refilled every period.
+        let template = self.reference.template();
+        sample.preview = vec![template; self.controller.preview()];
         let mut external = vec![0.0; n];
         let mut command = vec![0.0; n];
         let (mut q_now, mut v_now) = (vec![0.0; n], vec![0.0; n]);
@@ -234,6 +250,9 @@ impl ClosedLoop<'_> {
             }
             let meas = self.sensors.measure(t, self.plant.q(), self.plant.applied_torque(), dt)?;
             self.reference.sample(t, &mut sample);
+            for (i, p) in sample.preview.iter_mut().enumerate() {
+                self.reference.sample(t + (i + 1) as f64 * dt, p);
+            }
             let start = Instant::now();
             let result = self.controller.step(meas, &sample);
             let step_time_ns = start.elapsed().as_nanos() as u64;
@@ -275,6 +294,7 @@ impl ClosedLoop<'_> {
                 tau_external: &external,
                 step_time_ns,
                 diagnostics: &diagnostics,
+                controller: self.controller.as_ref(),
             });
         }
         Ok(LoopStatus::Ok)

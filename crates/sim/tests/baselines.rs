@@ -272,7 +272,7 @@ fn sample(t: f64) -> ReferenceSample {
         j.v[i] = 0.3 * (t + i as f64).cos();
         j.a[i] = -j.q[i];
     }
-    ReferenceSample { time: t, joint: Some(j), tasks: vec![] }
+    ReferenceSample { time: t, joint: Some(j), tasks: vec![], preview: vec![] }
 }
 
 fn measurement(t: f64) -> Measurement {
@@ -323,7 +323,7 @@ fn bad_measurements_are_errors_and_commands_are_clamped() {
         let mut m = measurement(0.0);
         m.q[0] = f64::INFINITY;
         assert!(c.step(&m, &sample(0.0)).is_err());
-        let no_joint = ReferenceSample { time: 0.0, joint: None, tasks: vec![] };
+        let no_joint = ReferenceSample { time: 0.0, joint: None, tasks: vec![], preview: vec![] };
         assert!(c.step(&measurement(0.0), &no_joint).is_err());
         assert!(c.step(&Measurement::zeros(2), &sample(0.0)).is_err());
         // A far target: every command saturates at ±10 N·m, finite, for many periods.
@@ -410,7 +410,7 @@ fn asmc_sign_convention_pushes_towards_the_target() {
     let mut c = Asmc::new(AsmcConfig { k0: vec![5.0; 3], ..AsmcConfig::chapter2(limits()) }).unwrap();
     let mut target = JointTarget::zeros(3);
     target.q.fill(0.01);
-    let r = ReferenceSample { time: 0.0, joint: Some(target), tasks: vec![] };
+    let r = ReferenceSample { time: 0.0, joint: Some(target), tasks: vec![], preview: vec![] };
     let tau = c.step(&Measurement::zeros(3), &r).unwrap().clone();
     let s = c.sliding_variables().to_vec();
     for i in 0..3 {

@@ -144,7 +144,12 @@ struct Hold(Vec<f64>);
 
 impl Reference for Hold {
     fn template(&self) -> ReferenceSample {
-        ReferenceSample { time: 0.0, joint: Some(JointTarget::zeros(self.0.len())), tasks: vec![] }
+        ReferenceSample {
+            time: 0.0,
+            joint: Some(JointTarget::zeros(self.0.len())),
+            tasks: vec![],
+            preview: vec![],
+        }
     }
     fn sample(&self, t: f64, out: &mut ReferenceSample) {
         out.time = t;

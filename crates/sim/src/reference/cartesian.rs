@@ -101,6 +101,7 @@ impl Reference for CartesianWaypoints {
                 v: DVector::zeros(d),
                 a: DVector::zeros(d),
             }],
+            preview: Vec::new(),
         }
     }
 

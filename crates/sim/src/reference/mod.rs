@@ -234,7 +234,7 @@ pub(crate) fn increasing_times(field: &str, times: &[f64], min_len: usize) -> Re
 
 /// A joint-only sample for `n` joints.
 pub(crate) fn joint_template(n: usize) -> ReferenceSample {
-    ReferenceSample { time: 0.0, joint: Some(JointTarget::zeros(n)), tasks: Vec::new() }
+    ReferenceSample::joint(0.0, JointTarget::zeros(n))
 }
 
 /// The joint target of `out`, first re-made (allocating) if `out` does not have `n` joints.

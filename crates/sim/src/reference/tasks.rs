@@ -234,6 +234,7 @@ fn planar_template() -> ReferenceSample {
         time: 0.0,
         joint: None,
         tasks: vec![position_task("ee_xy", "ee", &[0, 1], 1), joint_task("q1", 0, 2)],
+        preview: Vec::new(),
     }
 }
 
@@ -585,6 +586,7 @@ impl Reference for Rt4 {
             time: 0.0,
             joint: None,
             tasks: vec![position_task("tcp_xyz", "tcp", &[0, 1, 2], 1), orientation, joint_task("q1", 0, 3)],
+            preview: Vec::new(),
         }
     }
 

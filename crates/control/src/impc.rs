@@ -1,0 +1,1005 @@
+//! IMPC: incremental model predictive control on the TDE model (Sec. 3.2, (3.2)–(3.10)).
+//!
+//! Time-delay estimation turns the unknown dynamics into the incremental model (A.7); Euler
+//! discretization gives, per joint j with ḡⱼ the only model parameter,
+//!
+//! ```text
+//! q(k+1) = q(k) + T_s q̇(k)
+//! q̇(k+1) = 2q̇(k) − q̇(k−1) + ḡ T_s Δu(k)                          (3.2)
+//! X(k+1) = A X(k) + B Δu(k),   X = (q, q̇, q(k−1), q̇(k−1))           (3.4)–(3.5)
+//! ```
+//!
+//! and each period the OCP (3.10) is solved: the stage cost (3.7)
+//! ‖X − X_ref‖²_Q + ‖Δu − Δû_ref‖²_R summed over i = 0 … N−1 (3.9a), with Δû_ref from (3.6),
+//! torque limits on u(k) + ΣΔu at every step of the horizon (3.9c) and position and velocity
+//! limits on every predicted state (3.9d). No terminal ingredients (Sec. 3.2.2).
+//!
+//! # The QP actually solved
+//!
+//! The decision variables are the absolute torques U = (u_{k|k}, …, u_{k+N−1|k}), time-major
+//! (`x[i·n + j]` is joint j at step i), with Δu_{k+i|k} = U_i − U_{i−1} and U_{−1} the torque
+//! applied in the last period. The problem is the dissertation's (3.9)–(3.10) rewritten, not a
+//! different one; the change of variables makes (3.9c) simple bounds, which the solver handles
+//! more cheaply than rows, and keeps them exact. Q, R and ḡ are diagonal, so the prediction is
+//! condensed per joint at construction: H (constant), the rows C of the state constraints
+//! (constant), and the maps that give f and the row bounds from the measured state, the last
+//! torque and the reference. A step only forms f, l and u (O(N²n) flops) and warm-starts the
+//! dual active-set solver from the previous active set.
+//!
+//! The objective ½xᵀHx + fᵀx equals J_N of (3.9a) up to a constant. The state at i = 0 is
+//! measured, and q(k+1) = q(k) + T_s q̇(k) does not depend on the decision, so the constrained
+//! predicted states are q̇ at i = 1 … N−1 and q at i = 2 … N−1 (the rest of (3.9d) is fixed by
+//! the measurement and cannot be acted on).
+//!
+//! # When the QP is infeasible
+//!
+//! With TDE error and sensor noise the measured state can already be beyond a state limit, so
+//! that no torque sequence satisfies (3.9d). Then the same problem is solved with the state
+//! constraints softened by an exact penalty: one slack sⱼ ≥ 0 per joint and limit kind (position,
+//! velocity) relaxes every row of that joint and kind over the horizon, with cost
+//! ρ·sⱼ + ½w·sⱼ² ([`SoftConstraints`]). For ρ above the multipliers of the hard problem the soft
+//! problem has the hard solution whenever the hard one is feasible, so softening changes nothing
+//! else. Torque limits are never softened. If a solve fails otherwise (iteration cap), the next
+//! input of the last solved plan is applied, clamped; [`Impc::diagnostics`] report which of the
+//! three happened (`qp_mode` 0, 1, 2).
+//!
+//! # Reference preview
+//!
+//! The OCP needs X_ref over the horizon: [`Controller::preview`] asks the closed loop for N
+//! future samples. Missing samples (a caller that cannot look ahead) are extrapolated at constant
+//! acceleration from the last one given; `preview_missing` counts them.
+
+use crate::common::{check_positive, check_scalar, joint_target};
+use crate::error::{ControlError, ControlResult};
+use crate::interface::{Controller, Measurement, QpSnapshot, ReferenceSample};
+use nalgebra::{DMatrix, DVector, Matrix4, Vector4};
+use tdectl_qp::{Settings as QpSettings, Solver, Status};
+
+/// Exact-penalty softening of the state constraints, used only when the hard QP is infeasible.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SoftConstraints {
+    /// ρ: cost per unit of slack (per rad or rad/s); must exceed the hard problem's multipliers
+    /// for the penalty to be exact (default 1e6).
+    pub penalty: f64,
+    /// w: quadratic weight on the slack, keeps H positive definite (default 1e6). With w ≈ ρ the
+    /// unconstrained slack −ρ/w is of order 1, which keeps the solver's relative tolerances
+    /// meaningful (a small w makes it huge and the accepted violations with it).
+    pub weight: f64,
+}
+
+impl Default for SoftConstraints {
+    fn default() -> Self {
+        Self { penalty: 1e6, weight: 1e6 }
+    }
+}
+
+/// IMPC parameters (Sec. 3.4.1).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImpcConfig {
+    /// ḡ = M̄⁻¹ diagonal, one per joint (3.2).
+    pub g_bar: Vec<f64>,
+    /// T_s, s.
+    pub sample_time: f64,
+    /// Prediction horizon N (≥ 2: with N = 1, (3.9a) has no term that depends on the decision
+    /// through the state).
+    pub horizon: usize,
+    /// Q diagonal, 4n entries in the order of X = (q, q̇, q(k−1), q̇(k−1)) (3.7).
+    pub state_weight: Vec<f64>,
+    /// R diagonal, n entries (3.7).
+    pub input_weight: Vec<f64>,
+    /// |τ| ≤ torque_limit, per joint, N·m (3.9c).
+    pub torque_limit: Vec<f64>,
+    /// (lower, upper) joint position limits (3.9d); ±∞ for none.
+    pub position_limit: Vec<(f64, f64)>,
+    /// |q̇| ≤ velocity_limit (3.9d); +∞ for none.
+    pub velocity_limit: Vec<f64>,
+    /// Softening used when the hard QP is infeasible.
+    pub soft: SoftConstraints,
+    /// QP solver settings (iteration cap 500 by default here: a warm solve needs a few).
+    pub qp: QpSettings,
+}
+
+impl ImpcConfig {
+    /// Sec. 3.4.1 for the 3-DoF arm: ḡ = diag(14, 32, 80), N = 15, Q = diag(500I, 10I, 50I, I),
+    /// R = 5I, with the scenario's limits.
+    pub fn dissertation(
+        sample_time: f64,
+        torque_limit: Vec<f64>,
+        position_limit: Vec<(f64, f64)>,
+        velocity_limit: Vec<f64>,
+    ) -> Self {
+        let n = torque_limit.len();
+        let g_bar = if n == 3 { vec![14.0, 32.0, 80.0] } else { vec![1.0; n] };
+        Self {
+            g_bar,
+            sample_time,
+            horizon: 15,
+            state_weight: Self::block_weights(&[500.0, 10.0, 50.0, 1.0], n),
+            input_weight: vec![5.0; n],
+            torque_limit,
+            position_limit,
+            velocity_limit,
+            soft: SoftConstraints::default(),
+            qp: QpSettings { max_iterations: 500, ..QpSettings::default() },
+        }
+    }
+
+    /// Q = diag(w₀I, w₁I, w₂I, w₃I) for n joints.
+    pub fn block_weights(w: &[f64; 4], n: usize) -> Vec<f64> {
+        w.iter().flat_map(|&x| std::iter::repeat(x).take(n)).collect()
+    }
+}
+
+/// What happened to the QP in one step (`qp_mode` in the diagnostics).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QpMode {
+    /// The hard QP (3.10) was solved.
+    Hard = 0,
+    /// The hard QP was infeasible; the softened one was solved.
+    Softened = 1,
+    /// No QP was solved; the last plan's next input was applied, clamped.
+    Fallback = 2,
+}
+
+/// Per-joint condensed prediction (constant).
+#[derive(Clone, Debug)]
+struct JointMaps {
+    /// f = fz·z0 + ftau·τ₀ + fref·ρ + R part; N×4, N, N×2N.
+    fz: DMatrix<f64>,
+    ftau: DVector<f64>,
+    fref: DMatrix<f64>,
+    /// For the predicted state at step i: rows 0 (q) and 1 (q̇) of Φᵢ = Aⁱ, and of A^{i−1}B.
+    phi: Vec<Matrix4<f64>>,
+    a_b: Vec<Vector4<f64>>,
+}
+
+/// The IMPC controller.
+#[derive(Clone, Debug)]
+pub struct Impc {
+    n: usize,
+    horizon: usize,
+    dt: f64,
+    g_bar: Vec<f64>,
+    r: Vec<f64>,
+    limit: Vec<f64>,
+    pos: Vec<(f64, f64)>,
+    vel: Vec<f64>,
+    soft_penalty: f64,
+    maps: Vec<JointMaps>,
+    // Hard QP.
+    h: DMatrix<f64>,
+    c: DMatrix<f64>,
+    a_eq: DMatrix<f64>,
+    b_eq: DVector<f64>,
+    f: DVector<f64>,
+    l: DVector<f64>,
+    u: DVector<f64>,
+    lb: DVector<f64>,
+    ub: DVector<f64>,
+    solver: Solver,
+    hard_status: Status,
+    // Soft QP.
+    h_soft: DMatrix<f64>,
+    c_soft: DMatrix<f64>,
+    a_eq_soft: DMatrix<f64>,
+    f_soft: DVector<f64>,
+    l_soft: DVector<f64>,
+    u_soft: DVector<f64>,
+    lb_soft: DVector<f64>,
+    ub_soft: DVector<f64>,
+    soft_solver: Solver,
+    soft_status: Option<Status>,
+    // Per-step work, preallocated.
+    /// Measured X(k) per joint.
+    z0: Vec<Vector4<f64>>,
+    /// Reference q and q̇ per joint at k−1 … k+N (N+2 entries, index 0 = k−1).
+    q_ref: DMatrix<f64>,
+    v_ref: DMatrix<f64>,
+    /// ρ = (q_ref(k … k+N−1), q̇_ref(k … k+N−1)) of one joint.
+    rho: DVector<f64>,
+    /// The plan of the last solved QP and how many steps ago it was made.
+    plan: DVector<f64>,
+    plan_age: usize,
+    have_plan: bool,
+    /// x(k−1) and x_ref(k−1) (q, q̇ per joint), valid after the first step.
+    prev: (Vec<f64>, Vec<f64>),
+    prev_ref: (Vec<f64>, Vec<f64>),
+    have_prev: bool,
+    tau: DVector<f64>,
+    // Diagnostics.
+    mode: QpMode,
+    iterations: usize,
+    active: usize,
+    slack: f64,
+    preview_missing: usize,
+    softened_steps: usize,
+    fallback_steps: usize,
+}
+
+fn parameter(field: &str, value: String, reason: &str) -> ControlError {
+    ControlError::Parameter { field: field.into(), value, reason: reason.into() }
+}
+
+fn qp_error(e: tdectl_qp::InputError) -> ControlError {
+    parameter("impc.qp", format!("{e:?}"), "the QP solver rejected the condensed problem")
+}
+
+impl Impc {
+    /// Build; checks every parameter and condenses the prediction.
+    pub fn new(cfg: ImpcConfig) -> ControlResult<Self> {
+        let n = cfg.g_bar.len();
+        check_positive("g_bar", &cfg.g_bar, n, false)?;
+        if n == 0 {
+            return Err(parameter("g_bar", "[]".into(), "needs one entry per joint"));
+        }
+        check_scalar("sample_time", cfg.sample_time)?;
+        if cfg.horizon < 2 || cfg.horizon > 200 {
+            return Err(parameter(
+                "horizon",
+                cfg.horizon.to_string(),
+                "must be in 2 … 200 (with N = 1, (3.9a) has no state term)",
+            ));
+        }
+        check_positive("state_weight", &cfg.state_weight, 4 * n, false).map_err(|e| match e {
+            ControlError::Parameter { field, value, reason } => ControlError::Parameter {
+                field,
+                value,
+                reason: format!("{reason} (Q must be positive definite; 4n entries in X order)"),
+            },
+            e => e,
+        })?;
+        check_positive("input_weight", &cfg.input_weight, n, false)?;
+        check_positive("torque_limit", &cfg.torque_limit, n, false)?;
+        if cfg.position_limit.len() != n {
+            return Err(parameter(
+                "position_limit",
+                format!("{:?}", cfg.position_limit),
+                "needs one (lower, upper) pair per joint",
+            ));
+        }
+        for (i, &(lo, hi)) in cfg.position_limit.iter().enumerate() {
+            if lo.is_nan() || hi.is_nan() || !(lo < hi) || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
+                return Err(parameter(
+                    &format!("position_limit[{i}]"),
+                    format!("({lo}, {hi})"),
+                    "needs lower < upper (±∞ for none)",
+                ));
+            }
+        }
+        if cfg.velocity_limit.len() != n {
+            return Err(parameter(
+                "velocity_limit",
+                format!("{:?}", cfg.velocity_limit),
+                "needs one entry per joint",
+            ));
+        }
+        for (i, &v) in cfg.velocity_limit.iter().enumerate() {
+            if !(v > 0.0) {
+                return Err(parameter(
+                    &format!("velocity_limit[{i}]"),
+                    v.to_string(),
+                    "must be > 0 (+∞ for none)",
+                ));
+            }
+        }
+        check_scalar("soft.penalty", cfg.soft.penalty)?;
+        check_scalar("soft.weight", cfg.soft.weight)?;
+
+        let (nh, dt) = (cfg.horizon, cfg.sample_time);
+        let nx = n * nh;
+        let n_vel = n * (nh - 1);
+        let n_rows = n_vel + n * (nh - 2);
+        let mut h = DMatrix::zeros(nx, nx);
+        let mut c = DMatrix::zeros(n_rows, nx);
+        let mut maps = Vec::with_capacity(n);
+        for j in 0..n {
+            let qw = Vector4::new(
+                cfg.state_weight[j],
+                cfg.state_weight[n + j],
+                cfg.state_weight[2 * n + j],
+                cfg.state_weight[3 * n + j],
+            );
+            let r = cfg.input_weight[j];
+            // (3.3)–(3.4) for one joint, state z = (q, q̇, q(k−1), q̇(k−1)).
+            #[rustfmt::skip]
+            let a = Matrix4::new(
+                1.0, dt, 0.0, 0.0,
+                0.0, 2.0, 0.0, -1.0,
+                1.0, 0.0, 0.0, 0.0,
+                0.0, 1.0, 0.0, 0.0,
+            );
+            let b = Vector4::new(0.0, cfg.g_bar[j] * dt, 0.0, 0.0);
+            let mut phi = vec![Matrix4::identity(); nh + 1];
+            let mut a_b = vec![Vector4::zeros(); nh + 1];
+            a_b[0] = b;
+            for i in 1..=nh {
+                phi[i] = a * phi[i - 1];
+                a_b[i] = a * a_b[i - 1];
+            }
+            // zᵢ = Φᵢz₀ − A^{i−1}Bτ₀ + Σ_{m<i} G(i, m)U_m, G(i, m) = A^{i−1−m}B − A^{i−2−m}B.
+            let g = |i: usize, m: usize| -> Vector4<f64> {
+                let d = i - 1 - m;
+                if d == 0 {
+                    a_b[0]
+                } else {
+                    a_b[d] - a_b[d - 1]
+                }
+            };
+            let mut fz = DMatrix::zeros(nh, 4);
+            let mut ftau = DVector::zeros(nh);
+            let mut fref = DMatrix::zeros(nh, 2 * nh);
+            for i in 1..nh {
+                let qphi = Matrix4::from_diagonal(&qw) * phi[i];
+                let qab = qw.component_mul(&a_b[i - 1]);
+                for m in 0..i {
+                    let gm = g(i, m);
+                    for mm in 0..i {
+                        h[(m * n + j, mm * n + j)] += 2.0 * gm.dot(&qw.component_mul(&g(i, mm)));
+                    }
+                    let row = 2.0 * gm.transpose() * qphi;
+                    for col in 0..4 {
+                        fz[(m, col)] += row[col];
+                    }
+                    ftau[m] -= 2.0 * gm.dot(&qab);
+                    // −2Gᵀ Q z_ref,i with z_ref,i = (q_ref,i, q̇_ref,i, q_ref,i−1, q̇_ref,i−1).
+                    let wq = 2.0 * gm.component_mul(&qw);
+                    fref[(m, i)] -= wq[0];
+                    fref[(m, nh + i)] -= wq[1];
+                    fref[(m, i - 1)] -= wq[2];
+                    fref[(m, nh + i - 1)] -= wq[3];
+                }
+                // State rows: q̇ at i ≥ 1, q at i ≥ 2.
+                for m in 0..i {
+                    let gm = g(i, m);
+                    c[((i - 1) * n + j, m * n + j)] = gm[1];
+                    if i >= 2 {
+                        c[(n_vel + (i - 2) * n + j, m * n + j)] = gm[0];
+                    }
+                }
+            }
+            // R part: Σ r(U_m − U_{m−1} − Δû_ref,m)², DᵀD tridiagonal.
+            for m in 0..nh {
+                h[(m * n + j, m * n + j)] += 2.0 * r * if m + 1 < nh { 2.0 } else { 1.0 };
+                if m + 1 < nh {
+                    h[(m * n + j, (m + 1) * n + j)] -= 2.0 * r;
+                    h[((m + 1) * n + j, m * n + j)] -= 2.0 * r;
+                }
+            }
+            ftau[0] -= 2.0 * r;
+            maps.push(JointMaps { fz, ftau, fref, phi, a_b });
+        }
+        let a_eq = DMatrix::zeros(0, nx);
+        let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
+
+        // Soft problem: x = (U, s_pos (n), s_vel (n)); rows = [C −S; C S] (upper, then lower).
+        let ns = 2 * n;
+        let mut h_soft = DMatrix::zeros(nx + ns, nx + ns);
+        h_soft.view_mut((0, 0), (nx, nx)).copy_from(&h);
+        for k in 0..ns {
+            h_soft[(nx + k, nx + k)] = cfg.soft.weight;
+        }
+        let mut c_soft = DMatrix::zeros(2 * n_rows, nx + ns);
+        c_soft.view_mut((0, 0), (n_rows, nx)).copy_from(&c);
+        c_soft.view_mut((n_rows, 0), (n_rows, nx)).copy_from(&c);
+        for row in 0..n_rows {
+            let j = row % n;
+            let slack = if row < n_vel { nx + n + j } else { nx + j };
+            c_soft[(row, slack)] = -1.0;
+            c_soft[(n_rows + row, slack)] = 1.0;
+        }
+        let soft_solver =
+            Solver::new(&h_soft, &DMatrix::zeros(0, nx + ns), &c_soft, cfg.qp).map_err(qp_error)?;
+        let mut f_soft = DVector::zeros(nx + ns);
+        for k in 0..ns {
+            f_soft[nx + k] = cfg.soft.penalty;
+        }
+        let mut lb = DVector::zeros(nx);
+        let mut ub = DVector::zeros(nx);
+        let mut lb_soft = DVector::zeros(nx + ns);
+        let mut ub_soft = DVector::from_element(nx + ns, f64::INFINITY);
+        for i in 0..nh {
+            for j in 0..n {
+                lb[i * n + j] = -cfg.torque_limit[j];
+                ub[i * n + j] = cfg.torque_limit[j];
+            }
+        }
+        lb_soft.rows_mut(0, nx).copy_from(&lb);
+        ub_soft.rows_mut(0, nx).copy_from(&ub);
+        let mut l_soft = DVector::from_element(2 * n_rows, f64::NEG_INFINITY);
+        let mut u_soft = DVector::from_element(2 * n_rows, f64::INFINITY);
+        l_soft.rows_mut(0, n_rows).fill(f64::NEG_INFINITY);
+        u_soft.rows_mut(n_rows, n_rows).fill(f64::INFINITY);
+        Ok(Self {
+            n,
+            horizon: nh,
+            dt,
+            g_bar: cfg.g_bar,
+            r: cfg.input_weight,
+            limit: cfg.torque_limit,
+            pos: cfg.position_limit,
+            vel: cfg.velocity_limit,
+            soft_penalty: cfg.soft.penalty,
+            maps,
+            h,
+            c,
+            a_eq,
+            b_eq: DVector::zeros(0),
+            f: DVector::zeros(nx),
+            l: DVector::zeros(n_rows),
+            u: DVector::zeros(n_rows),
+            lb,
+            ub,
+            solver,
+            hard_status: Status::Solved,
+            h_soft,
+            c_soft,
+            a_eq_soft: DMatrix::zeros(0, nx + ns),
+            f_soft,
+            l_soft,
+            u_soft,
+            lb_soft,
+            ub_soft,
+            soft_solver,
+            soft_status: None,
+            z0: vec![Vector4::zeros(); n],
+            q_ref: DMatrix::zeros(n, nh + 2),
+            v_ref: DMatrix::zeros(n, nh + 2),
+            rho: DVector::zeros(2 * nh),
+            plan: DVector::zeros(nx),
+            plan_age: 0,
+            have_plan: false,
+            prev: (vec![0.0; n], vec![0.0; n]),
+            prev_ref: (vec![0.0; n], vec![0.0; n]),
+            have_prev: false,
+            tau: DVector::zeros(n),
+            mode: QpMode::Hard,
+            iterations: 0,
+            active: 0,
+            slack: 0.0,
+            preview_missing: 0,
+            softened_steps: 0,
+            fallback_steps: 0,
+        })
+    }
+
+    /// Prediction horizon N.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// What happened to the QP in the last step.
+    pub fn mode(&self) -> QpMode {
+        self.mode
+    }
+
+    /// Steps since reset in which the state constraints had to be softened.
+    pub fn softened_steps(&self) -> usize {
+        self.softened_steps
+    }
+
+    /// Steps since reset in which no QP was solved and the last plan was used.
+    pub fn fallback_steps(&self) -> usize {
+        self.fallback_steps
+    }
+
+    /// The torque plan U of the last solved QP (time-major, N·n).
+    pub fn plan(&self) -> &DVector<f64> {
+        &self.plan
+    }
+
+    /// Fill the reference buffers from the sample and its preview (constant-acceleration
+    /// extrapolation past the end of the preview).
+    fn load_reference(&mut self, reference: &ReferenceSample) -> ControlResult<()> {
+        let (n, nh, dt) = (self.n, self.horizon, self.dt);
+        let now = joint_target(reference, n, "impc")?;
+        for j in 0..n {
+            self.q_ref[(j, 1)] = now.q[j];
+            self.v_ref[(j, 1)] = now.v[j];
+        }
+        let mut last = (now, 0usize);
+        self.preview_missing = 0;
+        for i in 1..=nh {
+            if let Some(p) = reference.preview.get(i - 1) {
+                let t = joint_target(p, n, "impc").map_err(|e| match e {
+                    ControlError::Input { reason, .. } => {
+                        ControlError::Input { field: "reference.preview", reason }
+                    }
+                    e => e,
+                })?;
+                for j in 0..n {
+                    self.q_ref[(j, i + 1)] = t.q[j];
+                    self.v_ref[(j, i + 1)] = t.v[j];
+                }
+                last = (t, i);
+            } else {
+                self.preview_missing += 1;
+                let h = (i - last.1) as f64 * dt;
+                for j in 0..n {
+                    let t = last.0;
+                    self.q_ref[(j, i + 1)] = t.q[j] + h * t.v[j] + 0.5 * h * h * t.a[j];
+                    self.v_ref[(j, i + 1)] = t.v[j] + h * t.a[j];
+                }
+            }
+        }
+        // x_ref(k−1): the last step's reference, or extrapolated back at the first step.
+        for j in 0..n {
+            let (q, v) = if self.have_prev {
+                (self.prev_ref.0[j], self.prev_ref.1[j])
+            } else {
+                (now.q[j] - dt * now.v[j], now.v[j] - dt * now.a[j])
+            };
+            self.q_ref[(j, 0)] = q;
+            self.v_ref[(j, 0)] = v;
+        }
+        Ok(())
+    }
+
+    /// f and the row bounds of the hard QP from z₀, τ₀ and the reference.
+    fn form(&mut self, tau_prev: &DVector<f64>) {
+        let (n, nh) = (self.n, self.horizon);
+        let n_vel = n * (nh - 1);
+        for j in 0..n {
+            let mp = &self.maps[j];
+            let z0 = self.z0[j];
+            for i in 0..nh {
+                self.rho[i] = self.q_ref[(j, i + 1)];
+                self.rho[nh + i] = self.v_ref[(j, i + 1)];
+            }
+            let tp = tau_prev[j];
+            let gt = self.g_bar[j] * self.dt;
+            let r2 = 2.0 * self.r[j];
+            for m in 0..nh {
+                let mut s = mp.ftau[m] * tp;
+                for col in 0..4 {
+                    s += mp.fz[(m, col)] * z0[col];
+                }
+                for col in 0..2 * nh {
+                    s += mp.fref[(m, col)] * self.rho[col];
+                }
+                // (3.6): Δû_ref(k+i) = B†(X_ref(k+i+1) − A X_ref(k+i)) = Δ²q̇_ref / (ḡT_s);
+                // R part of f: 2r(Dᵀy)_m, y_m = −Δû_ref,m (−τ₀ at m = 0 is in ftau).
+                let du = |i: usize| {
+                    (self.v_ref[(j, i + 2)] - 2.0 * self.v_ref[(j, i + 1)] + self.v_ref[(j, i)]) / gt
+                };
+                s -= r2 * du(m);
+                if m + 1 < nh {
+                    s += r2 * du(m + 1);
+                }
+                self.f[m * n + j] = s;
+            }
+            // Row offsets: zᵢ's fixed part Φᵢz₀ − A^{i−1}Bτ₀.
+            for i in 1..nh {
+                let fixed = mp.phi[i] * z0 - mp.a_b[i - 1] * tp;
+                let row = (i - 1) * n + j;
+                self.l[row] = -self.vel[j] - fixed[1];
+                self.u[row] = self.vel[j] - fixed[1];
+                if i >= 2 {
+                    let row = n_vel + (i - 2) * n + j;
+                    self.l[row] = self.pos[j].0 - fixed[0];
+                    self.u[row] = self.pos[j].1 - fixed[0];
+                }
+            }
+        }
+    }
+
+    fn solve_soft(&mut self) -> Status {
+        let nx = self.n * self.horizon;
+        let m = self.l.len();
+        self.f_soft.rows_mut(0, nx).copy_from(&self.f);
+        for k in nx..self.f_soft.len() {
+            self.f_soft[k] = self.soft_penalty;
+        }
+        self.u_soft.rows_mut(0, m).copy_from(&self.u);
+        self.l_soft.rows_mut(m, m).copy_from(&self.l);
+        self.soft_solver.solve_with_bounds(
+            &self.f_soft,
+            &self.b_eq,
+            &self.l_soft,
+            &self.u_soft,
+            &self.lb_soft,
+            &self.ub_soft,
+        )
+    }
+}
+
+impl Controller for Impc {
+    fn name(&self) -> &str {
+        "impc"
+    }
+
+    fn nv(&self) -> usize {
+        self.n
+    }
+
+    fn reset(&mut self) {
+        self.solver.reset();
+        self.soft_solver.reset();
+        self.plan.fill(0.0);
+        self.plan_age = 0;
+        self.have_plan = false;
+        self.have_prev = false;
+        self.tau.fill(0.0);
+        self.mode = QpMode::Hard;
+        self.hard_status = Status::Solved;
+        self.soft_status = None;
+        self.iterations = 0;
+        self.active = 0;
+        self.slack = 0.0;
+        self.preview_missing = 0;
+        self.softened_steps = 0;
+        self.fallback_steps = 0;
+    }
+
+    fn preview(&self) -> usize {
+        self.horizon
+    }
+
+    /// One OCP (3.10); applies u(k) = u(k−1) + Δu*_{k|k}.
+    fn step(&mut self, meas: &Measurement, reference: &ReferenceSample) -> ControlResult<&DVector<f64>> {
+        let (n, nh) = (self.n, self.horizon);
+        meas.check(n)?;
+        self.load_reference(reference)?;
+        // X(k) = (x(k), x(k−1)): the last measurement, or reconstructed at the first step.
+        for j in 0..n {
+            let (qp, vp) = if self.have_prev {
+                (self.prev.0[j], self.prev.1[j])
+            } else {
+                (meas.q[j] - self.dt * meas.v[j], meas.v[j] - self.dt * meas.a[j])
+            };
+            self.z0[j] = Vector4::new(meas.q[j], meas.v[j], qp, vp);
+        }
+        self.form(&meas.tau_prev);
+        let status = self.solver.solve_with_bounds(&self.f, &self.b_eq, &self.l, &self.u, &self.lb, &self.ub);
+        self.hard_status = status;
+        self.soft_status = None;
+        self.iterations = self.solver.iterations();
+        self.slack = 0.0;
+        self.mode = match status {
+            Status::Solved => {
+                self.plan.copy_from(self.solver.x());
+                self.active = self.solver.active_set().len();
+                QpMode::Hard
+            }
+            Status::Infeasible => {
+                // Its working set says nothing useful about the next step: start it cold.
+                self.solver.reset();
+                let s = self.solve_soft();
+                self.soft_status = Some(s);
+                self.iterations += self.soft_solver.iterations();
+                if s == Status::Solved {
+                    let x = self.soft_solver.x();
+                    self.plan.copy_from(&x.rows(0, n * nh));
+                    self.slack = x.rows(n * nh, 2 * n).max();
+                    self.active = self.soft_solver.active_set().len();
+                    QpMode::Softened
+                } else {
+                    self.soft_solver.reset();
+                    QpMode::Fallback
+                }
+            }
+            Status::IterationLimit | Status::InvalidInput(_) => {
+                self.solver.reset();
+                QpMode::Fallback
+            }
+        };
+        match self.mode {
+            QpMode::Hard | QpMode::Softened => {
+                self.have_plan = true;
+                self.plan_age = 0;
+            }
+            QpMode::Fallback => self.plan_age += 1,
+        }
+        if self.mode == QpMode::Softened {
+            self.softened_steps += 1;
+        }
+        if self.mode == QpMode::Fallback {
+            self.fallback_steps += 1;
+        }
+        let idx = self.plan_age.min(nh - 1);
+        for j in 0..n {
+            let t = if self.have_plan { self.plan[idx * n + j] } else { meas.tau_prev[j] };
+            let t = if t.is_finite() { t } else { 0.0 };
+            self.tau[j] = t.clamp(-self.limit[j], self.limit[j]);
+        }
+        self.prev.0.copy_from_slice(meas.q.as_slice());
+        self.prev.1.copy_from_slice(meas.v.as_slice());
+        for j in 0..n {
+            self.prev_ref.0[j] = self.q_ref[(j, 1)];
+            self.prev_ref.1[j] = self.v_ref[(j, 1)];
+        }
+        self.have_prev = true;
+        Ok(&self.tau)
+    }
+
+    fn diagnostic_names(&self) -> Vec<String> {
+        ["qp_mode", "qp_iterations", "qp_active", "qp_slack", "preview_missing"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    fn diagnostics(&self, out: &mut [f64]) {
+        out[0] = self.mode as u8 as f64;
+        out[1] = self.iterations as f64;
+        out[2] = self.active as f64;
+        out[3] = self.slack;
+        out[4] = self.preview_missing as f64;
+    }
+
+    fn visit_qps(&self, visit: &mut dyn FnMut(&QpSnapshot<'_>)) {
+        visit(&QpSnapshot {
+            name: "impc",
+            constant_matrices: true,
+            h: &self.h,
+            f: &self.f,
+            a_eq: &self.a_eq,
+            b_eq: &self.b_eq,
+            c: &self.c,
+            l: &self.l,
+            u: &self.u,
+            lb: &self.lb,
+            ub: &self.ub,
+            x: self.solver.x(),
+            status: self.hard_status,
+            iterations: self.solver.iterations(),
+        });
+        if let Some(status) = self.soft_status {
+            visit(&QpSnapshot {
+                name: "impc_soft",
+                constant_matrices: true,
+                h: &self.h_soft,
+                f: &self.f_soft,
+                a_eq: &self.a_eq_soft,
+                b_eq: &self.b_eq,
+                c: &self.c_soft,
+                l: &self.l_soft,
+                u: &self.u_soft,
+                lb: &self.lb_soft,
+                ub: &self.ub_soft,
+                x: self.soft_solver.x(),
+                status,
+                iterations: self.soft_solver.iterations(),
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::JointTarget;
+
+    const TS: f64 = 1e-3;
+
+    /// Scenario 1 of Table 3.1: 2 rad, 2 rad/s, 4 N·m.
+    fn config() -> ImpcConfig {
+        ImpcConfig::dissertation(TS, vec![4.0; 3], vec![(-2.0, 2.0); 3], vec![2.0; 3])
+    }
+
+    fn target(t: f64) -> JointTarget {
+        let mut j = JointTarget::zeros(3);
+        for i in 0..3 {
+            let w = 2.0 * std::f64::consts::PI / 5.0;
+            let a = [0.5, 0.2, 0.8][i];
+            j.q[i] = a * (w * t).sin() + [0.0, 0.0, 0.6][i];
+            j.v[i] = a * w * (w * t).cos();
+            j.a[i] = -a * w * w * (w * t).sin();
+        }
+        j
+    }
+
+    fn reference(t: f64, preview: usize) -> ReferenceSample {
+        let mut r = ReferenceSample::joint(t, target(t));
+        r.preview = (1..=preview).map(|i| ReferenceSample::joint(t, target(t + i as f64 * TS))).collect();
+        r
+    }
+
+    fn measurement(q: [f64; 3], v: [f64; 3], tau: [f64; 3]) -> Measurement {
+        let mut m = Measurement::zeros(3);
+        m.q.copy_from_slice(&q);
+        m.v.copy_from_slice(&v);
+        m.a.copy_from_slice(&[0.3, -0.2, 0.5]);
+        m.tau_prev.copy_from_slice(&tau);
+        m
+    }
+
+    /// J_N of (3.9a) by simulating (3.5) forward, from the controller's own X(k) and reference
+    /// buffers (filled by a step), for a torque sequence `u` (time-major).
+    fn cost_direct(c: &Impc, tau_prev: &[f64], u: &[f64]) -> (f64, Vec<Vec<Vector4<f64>>>) {
+        let (n, nh, dt) = (c.n, c.horizon, c.dt);
+        let (w, r) = (ImpcConfig::block_weights(&[500.0, 10.0, 50.0, 1.0], n), &c.r);
+        let mut j_total = 0.0;
+        let mut states = vec![];
+        for j in 0..n {
+            let mut z = c.z0[j];
+            let mut traj = vec![z];
+            let mut u_prev = tau_prev[j];
+            for i in 0..nh {
+                let zr =
+                    Vector4::new(c.q_ref[(j, i + 1)], c.v_ref[(j, i + 1)], c.q_ref[(j, i)], c.v_ref[(j, i)]);
+                let e = z - zr;
+                let qd = Vector4::new(w[j], w[n + j], w[2 * n + j], w[3 * n + j]);
+                j_total += e.component_mul(&e).dot(&qd);
+                let du = u[i * n + j] - u_prev;
+                // (3.6), written out from B† and A.
+                let du_ref =
+                    (c.v_ref[(j, i + 2)] - (2.0 * c.v_ref[(j, i + 1)] - c.v_ref[(j, i)])) / (c.g_bar[j] * dt);
+                j_total += r[j] * (du - du_ref).powi(2);
+                // (3.2)
+                z = Vector4::new(z[0] + dt * z[1], 2.0 * z[1] - z[3] + c.g_bar[j] * dt * du, z[0], z[1]);
+                traj.push(z);
+                u_prev = u[i * n + j];
+            }
+            states.push(traj);
+        }
+        (j_total, states)
+    }
+
+    fn qp_objective(c: &Impc, u: &DVector<f64>) -> f64 {
+        0.5 * (u.transpose() * &c.h * u)[0] + c.f.dot(u)
+    }
+
+    #[test]
+    fn condensed_qp_is_the_ocp_of_3_9() {
+        let mut c = Impc::new(config()).unwrap();
+        let tau = [0.5, -0.3, 1.2];
+        let m = measurement([0.1, -0.05, 0.7], [0.4, 0.1, -0.6], tau);
+        c.step(&m, &reference(0.3, 15)).unwrap();
+        let nx = 45;
+        let u1 = DVector::from_fn(nx, |i, _| (0.37 * i as f64).sin() * 3.0);
+        let u2 = DVector::from_fn(nx, |i, _| (1.1 * i as f64 + 0.2).cos() * 2.0);
+        let (j1, s1) = cost_direct(&c, &tau, u1.as_slice());
+        let (j2, _) = cost_direct(&c, &tau, u2.as_slice());
+        let (q1, q2) = (qp_objective(&c, &u1), qp_objective(&c, &u2));
+        // Same function up to a constant.
+        assert!(((j1 - j2) - (q1 - q2)).abs() <= 1e-8 * (j1.abs() + j2.abs()), "{j1} {j2} {q1} {q2}");
+        // State rows: C·U + fixed part = the simulated q̇ (i = 1 … N−1) and q (i = 2 … N−1).
+        let cu = &c.c * &u1;
+        for j in 0..3 {
+            for i in 1..15 {
+                let row = (i - 1) * 3 + j;
+                let fixed = c.vel[j] - c.u[row];
+                assert!((cu[row] + fixed - s1[j][i][1]).abs() < 1e-9, "v j{j} i{i}");
+                if i >= 2 {
+                    let row = 42 + (i - 2) * 3 + j;
+                    let fixed = c.pos[j].1 - c.u[row];
+                    assert!((cu[row] + fixed - s1[j][i][0]).abs() < 1e-12, "q j{j} i{i}");
+                }
+            }
+        }
+        // The solved plan minimizes J: no perturbation inside the (inactive) limits lowers it.
+        assert_eq!(c.mode(), QpMode::Hard);
+        let (j_opt, _) = cost_direct(&c, &tau, c.plan().as_slice());
+        for k in 0..nx {
+            for d in [-1e-3, 1e-3] {
+                let mut p = c.plan().clone();
+                p[k] += d;
+                if p[k].abs() <= 4.0 {
+                    assert!(cost_direct(&c, &tau, p.as_slice()).0 >= j_opt - 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn soft_problem_has_the_hard_solution_when_feasible() {
+        // Scenario 3 (1.1 rad on every joint), joint 3 running into its limit: constraints active.
+        let mut cfg = config();
+        cfg.position_limit = vec![(-1.1, 1.1); 3];
+        let mut c = Impc::new(cfg).unwrap();
+        let m = measurement([0.1, 0.0, 1.095], [0.3, 0.1, 1.5], [0.2, 0.1, 0.5]);
+        let mut r = reference(0.0, 15);
+        r.joint.as_mut().unwrap().q[2] = 1.3;
+        for p in r.preview.iter_mut() {
+            p.joint.as_mut().unwrap().q[2] = 1.3;
+        }
+        c.step(&m, &r).unwrap();
+        assert_eq!(c.mode(), QpMode::Hard, "{:?}", c.hard_status);
+        assert!(c.solver.active_set().iter().any(|a| matches!(a, tdectl_qp::Active::Row(..))));
+        let hard = c.plan().clone();
+        assert_eq!(c.solve_soft(), Status::Solved);
+        let x = c.soft_solver.x();
+        assert!(x.rows(45, 6).amax() < 1e-9, "slack {}", x.rows(45, 6));
+        let d = (x.rows(0, 45) - &hard).amax();
+        assert!(d < 1e-6, "{d} row multipliers {}", c.solver.row_multipliers().amax());
+    }
+
+    #[test]
+    fn a_start_beyond_a_limit_is_softened_and_torque_stays_within_limits() {
+        let mut cfg = config();
+        cfg.position_limit = vec![(-1.1, 1.1); 3];
+        let mut c = Impc::new(cfg).unwrap();
+        // Already 0.05 rad past the limit and moving out at 1.5 rad/s.
+        let m = measurement([0.0, 0.0, 1.15], [0.0, 0.0, 1.5], [0.0, 0.0, 0.0]);
+        let tau = c.step(&m, &reference(0.0, 15)).unwrap().clone();
+        assert_eq!(c.mode(), QpMode::Softened);
+        assert!(c.diagnostics_vec()[3] > 0.0, "slack reported");
+        assert!(tau.iter().all(|t| t.is_finite() && t.abs() <= 4.0), "{tau}");
+        assert!(tau[2] < -3.9, "brakes joint 3 as hard as allowed: {tau}");
+        assert_eq!(c.softened_steps(), 1);
+    }
+
+    #[test]
+    fn an_iteration_cap_falls_back_to_the_last_plan_within_limits() {
+        let mut cfg = config();
+        cfg.position_limit = vec![(-1.1, 1.1); 3];
+        let mut c = Impc::new(cfg.clone()).unwrap();
+        let m = measurement([0.0, 0.0, 0.5], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]);
+        c.step(&m, &reference(0.0, 15)).unwrap();
+        let plan = c.plan().clone();
+        // Same controller, cap of one iteration, a state that needs many.
+        cfg.qp.max_iterations = 1;
+        let mut capped = Impc::new(cfg).unwrap();
+        capped.step(&m, &reference(0.0, 15)).unwrap();
+        capped.plan.copy_from(&plan);
+        capped.have_plan = true;
+        let hard = measurement([0.0, 0.0, 1.09], [2.0, -1.9, 1.9], [3.9, -3.9, 3.9]);
+        let tau = capped.step(&hard, &reference(0.001, 15)).unwrap().clone();
+        assert_eq!(capped.mode(), QpMode::Fallback);
+        for j in 0..3 {
+            assert_eq!(tau[j], plan[3 + j].clamp(-4.0, 4.0), "the plan's next input");
+        }
+        assert_eq!(capped.fallback_steps(), 1);
+    }
+
+    #[test]
+    fn missing_preview_is_extrapolated_and_counted() {
+        let mut full = Impc::new(config()).unwrap();
+        let mut short = Impc::new(config()).unwrap();
+        let m = measurement([0.0, 0.0, 0.6], [0.0, 0.0, 0.0], [0.0; 3]);
+        let a = full.step(&m, &reference(1.0, 15)).unwrap().clone();
+        let b = short.step(&m, &reference(1.0, 0)).unwrap().clone();
+        assert_eq!(short.diagnostics_vec()[4], 15.0);
+        assert_eq!(full.diagnostics_vec()[4], 0.0);
+        // A sinusoid over 15 ms is nearly parabolic: close, not equal.
+        assert!((&a - &b).amax() < 0.05 && a != b, "{a} {b}");
+    }
+
+    #[test]
+    fn bad_parameters_and_inputs_are_named() {
+        let err = |cfg: ImpcConfig| Impc::new(cfg).unwrap_err().to_string();
+        let mut cfg = config();
+        cfg.horizon = 0;
+        assert!(err(cfg).contains("horizon = 0"));
+        let mut cfg = config();
+        cfg.state_weight[4] = 0.0;
+        assert!(err(cfg).contains("state_weight[4] = 0"));
+        let mut cfg = config();
+        cfg.state_weight.pop();
+        assert!(err(cfg).contains("state_weight"));
+        let mut cfg = config();
+        cfg.input_weight[1] = -5.0;
+        assert!(err(cfg).contains("input_weight[1] = -5"));
+        let mut cfg = config();
+        cfg.g_bar[2] = 0.0;
+        assert!(err(cfg).contains("g_bar[2] = 0"));
+        let mut cfg = config();
+        cfg.position_limit[1] = (1.0, -1.0);
+        assert!(err(cfg).contains("position_limit[1] = (1, -1)"));
+        let mut cfg = config();
+        cfg.velocity_limit[0] = f64::NAN;
+        assert!(err(cfg).contains("velocity_limit[0] = NaN"));
+        let mut cfg = config();
+        cfg.torque_limit = vec![4.0; 2];
+        assert!(err(cfg).contains("torque_limit"));
+
+        let mut c = Impc::new(config()).unwrap();
+        let mut m = measurement([0.0; 3], [0.0; 3], [0.0; 3]);
+        m.v[1] = f64::NAN;
+        assert!(c.step(&m, &reference(0.0, 15)).unwrap_err().to_string().contains("measurement.v"));
+        let m = measurement([0.0; 3], [0.0; 3], [0.0; 3]);
+        let mut r = reference(0.0, 15);
+        r.preview[3].joint.as_mut().unwrap().q = DVector::zeros(2);
+        assert!(c.step(&m, &r).unwrap_err().to_string().contains("reference.preview"));
+        let r = ReferenceSample::tasks(0.0, vec![]);
+        assert!(c.step(&m, &r).is_err());
+    }
+
+    impl Impc {
+        fn diagnostics_vec(&self) -> Vec<f64> {
+            let mut d = vec![0.0; self.diagnostic_names().len()];
+            self.diagnostics(&mut d);
+            d
+        }
+    }
+}
