@@ -258,7 +258,7 @@ impl Impc {
             ));
         }
         for (i, &(lo, hi)) in cfg.position_limit.iter().enumerate() {
-            if lo.is_nan() || hi.is_nan() || !(lo < hi) || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
+            if lo.is_nan() || hi.is_nan() || lo >= hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
                 return Err(parameter(
                     &format!("position_limit[{i}]"),
                     format!("({lo}, {hi})"),
