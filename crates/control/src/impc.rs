@@ -274,7 +274,7 @@ impl Impc {
             ));
         }
         for (i, &v) in cfg.velocity_limit.iter().enumerate() {
-            if !(v > 0.0) {
+            if v.is_nan() || v <= 0.0 {
                 return Err(parameter(
                     &format!("velocity_limit[{i}]"),
                     v.to_string(),
