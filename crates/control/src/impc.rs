@@ -765,6 +765,7 @@ impl Controller for Impc {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // (joint, step) indices mirror the equations
 mod tests {
     use super::*;
     use crate::JointTarget;
