@@ -97,6 +97,11 @@ pub struct ImpcConfig {
     pub soft: SoftConstraints,
     /// QP solver settings (iteration cap 500 by default here: a warm solve needs a few).
     pub qp: QpSettings,
+    /// Solve one QP per joint instead of one for all (default true). With diagonal ḡ, Q and R
+    /// (all the dissertation uses) (3.10) separates by joint exactly — no term or constraint
+    /// couples two joints — so both give the same torques; per joint is about 3× cheaper for
+    /// three joints. `false` solves the single dense QP of Sec. 3.4.1.
+    pub split_joints: bool,
 }
 
 impl ImpcConfig {
@@ -121,6 +126,7 @@ impl ImpcConfig {
             velocity_limit,
             soft: SoftConstraints::default(),
             qp: QpSettings { max_iterations: 500, ..QpSettings::default() },
+            split_joints: true,
         }
     }
 
@@ -144,13 +150,281 @@ pub enum QpMode {
 /// Per-joint condensed prediction (constant).
 #[derive(Clone, Debug)]
 struct JointMaps {
-    /// f = fz·z0 + ftau·τ₀ + fref·ρ + R part; N×4, N, N×2N.
+    /// f = fz·z₀ + ftau·τ₀ + fref·ρ + (R part); N×4, N, N×2N.
     fz: DMatrix<f64>,
     ftau: DVector<f64>,
     fref: DMatrix<f64>,
-    /// For the predicted state at step i: rows 0 (q) and 1 (q̇) of Φᵢ = Aⁱ, and of A^{i−1}B.
+    /// Φᵢ = Aⁱ and A^{i}B, i = 0 … N (for the fixed part of the predicted states).
     phi: Vec<Matrix4<f64>>,
     a_b: Vec<Vector4<f64>>,
+    /// This joint's N×N block of H.
+    h: DMatrix<f64>,
+    /// q̇ rows (i = 1 … N−1) and q rows (i = 2 … N−1) in this joint's U: (N−1)×N, (N−2)×N.
+    cv: DMatrix<f64>,
+    cq: DMatrix<f64>,
+}
+
+impl JointMaps {
+    /// Condense (3.3)–(3.9) for one joint: z = (q, q̇, q(k−1), q̇(k−1)), weights `qw`, `r`.
+    fn new(g_bar: f64, dt: f64, nh: usize, qw: Vector4<f64>, r: f64) -> Self {
+        #[rustfmt::skip]
+        let a = Matrix4::new(
+            1.0, dt, 0.0, 0.0,
+            0.0, 2.0, 0.0, -1.0,
+            1.0, 0.0, 0.0, 0.0,
+            0.0, 1.0, 0.0, 0.0,
+        );
+        let mut phi = vec![Matrix4::identity(); nh + 1];
+        let mut a_b = vec![Vector4::new(0.0, g_bar * dt, 0.0, 0.0); nh + 1];
+        for i in 1..=nh {
+            phi[i] = a * phi[i - 1];
+            a_b[i] = a * a_b[i - 1];
+        }
+        // zᵢ = Φᵢz₀ − A^{i−1}Bτ₀ + Σ_{m<i} G(i, m)U_m, G(i, m) = A^{i−1−m}B − A^{i−2−m}B.
+        let g = |i: usize, m: usize| -> Vector4<f64> {
+            let d = i - 1 - m;
+            if d == 0 {
+                a_b[0]
+            } else {
+                a_b[d] - a_b[d - 1]
+            }
+        };
+        let mut h = DMatrix::zeros(nh, nh);
+        let mut fz = DMatrix::zeros(nh, 4);
+        let mut ftau = DVector::zeros(nh);
+        let mut fref = DMatrix::zeros(nh, 2 * nh);
+        let mut cv = DMatrix::zeros(nh - 1, nh);
+        let mut cq = DMatrix::zeros(nh - 2, nh);
+        // Objective ½UᵀHU + fᵀU = J_N − const, so H and f carry the factor 2 of the squares.
+        for i in 1..nh {
+            let qphi = Matrix4::from_diagonal(&qw) * phi[i];
+            let qab = qw.component_mul(&a_b[i - 1]);
+            for m in 0..i {
+                let gm = g(i, m);
+                for mm in 0..i {
+                    h[(m, mm)] += 2.0 * gm.dot(&qw.component_mul(&g(i, mm)));
+                }
+                let row = 2.0 * gm.transpose() * qphi;
+                for col in 0..4 {
+                    fz[(m, col)] += row[col];
+                }
+                ftau[m] -= 2.0 * gm.dot(&qab);
+                // −2GᵀQ z_ref,i with z_ref,i = (q_ref,i, q̇_ref,i, q_ref,i−1, q̇_ref,i−1).
+                let wq = 2.0 * gm.component_mul(&qw);
+                fref[(m, i)] -= wq[0];
+                fref[(m, nh + i)] -= wq[1];
+                fref[(m, i - 1)] -= wq[2];
+                fref[(m, nh + i - 1)] -= wq[3];
+                cv[(i - 1, m)] = gm[1];
+                if i >= 2 {
+                    cq[(i - 2, m)] = gm[0];
+                }
+            }
+        }
+        // R part: Σ r(U_m − U_{m−1} − Δû_ref,m)², DᵀD tridiagonal; the −τ₀ of m = 0 goes to ftau.
+        for m in 0..nh {
+            h[(m, m)] += 2.0 * r * if m + 1 < nh { 2.0 } else { 1.0 };
+            if m + 1 < nh {
+                h[(m, m + 1)] -= 2.0 * r;
+                h[(m + 1, m)] -= 2.0 * r;
+            }
+        }
+        ftau[0] -= 2.0 * r;
+        Self { fz, ftau, fref, phi, a_b, h, cv, cq }
+    }
+}
+
+/// One QP of the controller (all joints, or one joint), hard and softened, with its buffers.
+#[derive(Clone, Debug)]
+struct Block {
+    joints: Vec<usize>,
+    name: String,
+    soft_name: String,
+    h: DMatrix<f64>,
+    c: DMatrix<f64>,
+    a_eq: DMatrix<f64>,
+    b_eq: DVector<f64>,
+    f: DVector<f64>,
+    l: DVector<f64>,
+    u: DVector<f64>,
+    lb: DVector<f64>,
+    ub: DVector<f64>,
+    solver: Solver,
+    status: Status,
+    h_soft: DMatrix<f64>,
+    c_soft: DMatrix<f64>,
+    a_eq_soft: DMatrix<f64>,
+    f_soft: DVector<f64>,
+    l_soft: DVector<f64>,
+    u_soft: DVector<f64>,
+    lb_soft: DVector<f64>,
+    ub_soft: DVector<f64>,
+    soft_solver: Solver,
+    soft_status: Option<Status>,
+    mode: QpMode,
+    iterations: usize,
+    active: usize,
+    slack: f64,
+}
+
+impl Block {
+    /// Variables U time-major over `joints` (x[i·m + b] = joint `joints[b]` at step i); rows:
+    /// q̇ at i = 1 … N−1, then q at i = 2 … N−1, each time-major.
+    fn new(joints: Vec<usize>, name: String, maps: &[JointMaps], cfg: &ImpcConfig) -> ControlResult<Self> {
+        let (m, nh) = (joints.len(), cfg.horizon);
+        let nx = m * nh;
+        let n_vel = m * (nh - 1);
+        let n_rows = n_vel + m * (nh - 2);
+        let mut h = DMatrix::zeros(nx, nx);
+        let mut c = DMatrix::zeros(n_rows, nx);
+        let mut lb = DVector::zeros(nx);
+        let mut ub = DVector::zeros(nx);
+        for (b, &j) in joints.iter().enumerate() {
+            let mp = &maps[j];
+            for i in 0..nh {
+                for k in 0..nh {
+                    h[(i * m + b, k * m + b)] = mp.h[(i, k)];
+                }
+                lb[i * m + b] = -cfg.torque_limit[j];
+                ub[i * m + b] = cfg.torque_limit[j];
+            }
+            for i in 1..nh {
+                for k in 0..nh {
+                    c[((i - 1) * m + b, k * m + b)] = mp.cv[(i - 1, k)];
+                    if i >= 2 {
+                        c[(n_vel + (i - 2) * m + b, k * m + b)] = mp.cq[(i - 2, k)];
+                    }
+                }
+            }
+        }
+        let a_eq = DMatrix::zeros(0, nx);
+        let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
+        // Soft problem: x = (U, s_pos (m), s_vel (m)); rows [C −S; C +S] (upper sides, then lower).
+        let ns = 2 * m;
+        let mut h_soft = DMatrix::zeros(nx + ns, nx + ns);
+        h_soft.view_mut((0, 0), (nx, nx)).copy_from(&h);
+        for k in 0..ns {
+            h_soft[(nx + k, nx + k)] = cfg.soft.weight;
+        }
+        let mut c_soft = DMatrix::zeros(2 * n_rows, nx + ns);
+        c_soft.view_mut((0, 0), (n_rows, nx)).copy_from(&c);
+        c_soft.view_mut((n_rows, 0), (n_rows, nx)).copy_from(&c);
+        for row in 0..n_rows {
+            let b = row % m;
+            let slack = if row < n_vel { nx + m + b } else { nx + b };
+            c_soft[(row, slack)] = -1.0;
+            c_soft[(n_rows + row, slack)] = 1.0;
+        }
+        let a_eq_soft = DMatrix::zeros(0, nx + ns);
+        let soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
+        let mut f_soft = DVector::zeros(nx + ns);
+        f_soft.rows_mut(nx, ns).fill(cfg.soft.penalty);
+        let mut lb_soft = DVector::zeros(nx + ns);
+        let mut ub_soft = DVector::from_element(nx + ns, f64::INFINITY);
+        lb_soft.rows_mut(0, nx).copy_from(&lb);
+        ub_soft.rows_mut(0, nx).copy_from(&ub);
+        Ok(Self {
+            joints,
+            soft_name: format!("{name}_soft"),
+            name,
+            h,
+            c,
+            a_eq,
+            b_eq: DVector::zeros(0),
+            f: DVector::zeros(nx),
+            l: DVector::zeros(n_rows),
+            u: DVector::zeros(n_rows),
+            lb,
+            ub,
+            solver,
+            status: Status::Solved,
+            h_soft,
+            c_soft,
+            a_eq_soft,
+            f_soft,
+            l_soft: DVector::from_element(2 * n_rows, f64::NEG_INFINITY),
+            u_soft: DVector::from_element(2 * n_rows, f64::INFINITY),
+            lb_soft,
+            ub_soft,
+            soft_solver,
+            soft_status: None,
+            mode: QpMode::Hard,
+            iterations: 0,
+            active: 0,
+            slack: 0.0,
+        })
+    }
+
+    fn reset(&mut self) {
+        self.solver.reset();
+        self.soft_solver.reset();
+        self.status = Status::Solved;
+        self.soft_status = None;
+        self.mode = QpMode::Hard;
+        self.iterations = 0;
+        self.active = 0;
+        self.slack = 0.0;
+    }
+
+    fn solve_soft(&mut self) -> Status {
+        let (nx, rows) = (self.f.len(), self.l.len());
+        self.f_soft.rows_mut(0, nx).copy_from(&self.f);
+        self.u_soft.rows_mut(0, rows).copy_from(&self.u);
+        self.l_soft.rows_mut(rows, rows).copy_from(&self.l);
+        self.soft_solver.solve_with_bounds(
+            &self.f_soft,
+            &self.b_eq,
+            &self.l_soft,
+            &self.u_soft,
+            &self.lb_soft,
+            &self.ub_soft,
+        )
+    }
+
+    /// Hard QP; the softened one if that is infeasible. Sets `mode`; the solution of a solved
+    /// QP is `solution()`.
+    fn solve(&mut self) {
+        let status = self.solver.solve_with_bounds(&self.f, &self.b_eq, &self.l, &self.u, &self.lb, &self.ub);
+        self.status = status;
+        self.soft_status = None;
+        self.iterations = self.solver.iterations();
+        self.slack = 0.0;
+        self.mode = match status {
+            Status::Solved => {
+                self.active = self.solver.active_set().len();
+                QpMode::Hard
+            }
+            Status::Infeasible => {
+                // Its working set says nothing useful about the next step: start it cold.
+                self.solver.reset();
+                let s = self.solve_soft();
+                self.soft_status = Some(s);
+                self.iterations += self.soft_solver.iterations();
+                if s == Status::Solved {
+                    let x = self.soft_solver.x();
+                    self.slack = x.rows(self.f.len(), x.len() - self.f.len()).max();
+                    self.active = self.soft_solver.active_set().len();
+                    QpMode::Softened
+                } else {
+                    self.soft_solver.reset();
+                    QpMode::Fallback
+                }
+            }
+            Status::IterationLimit | Status::InvalidInput(_) => {
+                self.solver.reset();
+                QpMode::Fallback
+            }
+        };
+    }
+
+    /// The torque plan U of this block's solved QP.
+    fn solution(&self) -> &DVector<f64> {
+        if self.mode == QpMode::Softened {
+            self.soft_solver.x()
+        } else {
+            self.solver.x()
+        }
+    }
 }
 
 /// The IMPC controller.
@@ -164,31 +438,8 @@ pub struct Impc {
     limit: Vec<f64>,
     pos: Vec<(f64, f64)>,
     vel: Vec<f64>,
-    soft_penalty: f64,
     maps: Vec<JointMaps>,
-    // Hard QP.
-    h: DMatrix<f64>,
-    c: DMatrix<f64>,
-    a_eq: DMatrix<f64>,
-    b_eq: DVector<f64>,
-    f: DVector<f64>,
-    l: DVector<f64>,
-    u: DVector<f64>,
-    lb: DVector<f64>,
-    ub: DVector<f64>,
-    solver: Solver,
-    hard_status: Status,
-    // Soft QP.
-    h_soft: DMatrix<f64>,
-    c_soft: DMatrix<f64>,
-    a_eq_soft: DMatrix<f64>,
-    f_soft: DVector<f64>,
-    l_soft: DVector<f64>,
-    u_soft: DVector<f64>,
-    lb_soft: DVector<f64>,
-    ub_soft: DVector<f64>,
-    soft_solver: Solver,
-    soft_status: Option<Status>,
+    blocks: Vec<Block>,
     // Per-step work, preallocated.
     /// Measured X(k) per joint.
     z0: Vec<Vector4<f64>>,
@@ -197,20 +448,16 @@ pub struct Impc {
     v_ref: DMatrix<f64>,
     /// ρ = (q_ref(k … k+N−1), q̇_ref(k … k+N−1)) of one joint.
     rho: DVector<f64>,
-    /// The plan of the last solved QP and how many steps ago it was made.
+    /// The last solved plan U (time-major over all joints), and per joint how many steps ago
+    /// it was made and whether there is one.
     plan: DVector<f64>,
-    plan_age: usize,
-    have_plan: bool,
+    plan_age: Vec<usize>,
+    have_plan: Vec<bool>,
     /// x(k−1) and x_ref(k−1) (q, q̇ per joint), valid after the first step.
     prev: (Vec<f64>, Vec<f64>),
     prev_ref: (Vec<f64>, Vec<f64>),
     have_prev: bool,
     tau: DVector<f64>,
-    // Diagnostics.
-    mode: QpMode,
-    iterations: usize,
-    active: usize,
-    slack: f64,
     preview_missing: usize,
     softened_steps: usize,
     fallback_steps: usize,
@@ -228,10 +475,10 @@ impl Impc {
     /// Build; checks every parameter and condenses the prediction.
     pub fn new(cfg: ImpcConfig) -> ControlResult<Self> {
         let n = cfg.g_bar.len();
-        check_positive("g_bar", &cfg.g_bar, n, false)?;
         if n == 0 {
             return Err(parameter("g_bar", "[]".into(), "needs one entry per joint"));
         }
+        check_positive("g_bar", &cfg.g_bar, n, false)?;
         check_scalar("sample_time", cfg.sample_time)?;
         if cfg.horizon < 2 || cfg.horizon > 200 {
             return Err(parameter(
@@ -275,140 +522,25 @@ impl Impc {
         }
         for (i, &v) in cfg.velocity_limit.iter().enumerate() {
             if v.is_nan() || v <= 0.0 {
-                return Err(parameter(
-                    &format!("velocity_limit[{i}]"),
-                    v.to_string(),
-                    "must be > 0 (+∞ for none)",
-                ));
+                return Err(parameter(&format!("velocity_limit[{i}]"), v.to_string(), "must be > 0 (+∞ for none)"));
             }
         }
         check_scalar("soft.penalty", cfg.soft.penalty)?;
         check_scalar("soft.weight", cfg.soft.weight)?;
 
         let (nh, dt) = (cfg.horizon, cfg.sample_time);
-        let nx = n * nh;
-        let n_vel = n * (nh - 1);
-        let n_rows = n_vel + n * (nh - 2);
-        let mut h = DMatrix::zeros(nx, nx);
-        let mut c = DMatrix::zeros(n_rows, nx);
-        let mut maps = Vec::with_capacity(n);
-        for j in 0..n {
-            let qw = Vector4::new(
-                cfg.state_weight[j],
-                cfg.state_weight[n + j],
-                cfg.state_weight[2 * n + j],
-                cfg.state_weight[3 * n + j],
-            );
-            let r = cfg.input_weight[j];
-            // (3.3)–(3.4) for one joint, state z = (q, q̇, q(k−1), q̇(k−1)).
-            #[rustfmt::skip]
-            let a = Matrix4::new(
-                1.0, dt, 0.0, 0.0,
-                0.0, 2.0, 0.0, -1.0,
-                1.0, 0.0, 0.0, 0.0,
-                0.0, 1.0, 0.0, 0.0,
-            );
-            let b = Vector4::new(0.0, cfg.g_bar[j] * dt, 0.0, 0.0);
-            let mut phi = vec![Matrix4::identity(); nh + 1];
-            let mut a_b = vec![Vector4::zeros(); nh + 1];
-            a_b[0] = b;
-            for i in 1..=nh {
-                phi[i] = a * phi[i - 1];
-                a_b[i] = a * a_b[i - 1];
-            }
-            // zᵢ = Φᵢz₀ − A^{i−1}Bτ₀ + Σ_{m<i} G(i, m)U_m, G(i, m) = A^{i−1−m}B − A^{i−2−m}B.
-            let g = |i: usize, m: usize| -> Vector4<f64> {
-                let d = i - 1 - m;
-                if d == 0 {
-                    a_b[0]
-                } else {
-                    a_b[d] - a_b[d - 1]
-                }
-            };
-            let mut fz = DMatrix::zeros(nh, 4);
-            let mut ftau = DVector::zeros(nh);
-            let mut fref = DMatrix::zeros(nh, 2 * nh);
-            for i in 1..nh {
-                let qphi = Matrix4::from_diagonal(&qw) * phi[i];
-                let qab = qw.component_mul(&a_b[i - 1]);
-                for m in 0..i {
-                    let gm = g(i, m);
-                    for mm in 0..i {
-                        h[(m * n + j, mm * n + j)] += 2.0 * gm.dot(&qw.component_mul(&g(i, mm)));
-                    }
-                    let row = 2.0 * gm.transpose() * qphi;
-                    for col in 0..4 {
-                        fz[(m, col)] += row[col];
-                    }
-                    ftau[m] -= 2.0 * gm.dot(&qab);
-                    // −2Gᵀ Q z_ref,i with z_ref,i = (q_ref,i, q̇_ref,i, q_ref,i−1, q̇_ref,i−1).
-                    let wq = 2.0 * gm.component_mul(&qw);
-                    fref[(m, i)] -= wq[0];
-                    fref[(m, nh + i)] -= wq[1];
-                    fref[(m, i - 1)] -= wq[2];
-                    fref[(m, nh + i - 1)] -= wq[3];
-                }
-                // State rows: q̇ at i ≥ 1, q at i ≥ 2.
-                for m in 0..i {
-                    let gm = g(i, m);
-                    c[((i - 1) * n + j, m * n + j)] = gm[1];
-                    if i >= 2 {
-                        c[(n_vel + (i - 2) * n + j, m * n + j)] = gm[0];
-                    }
-                }
-            }
-            // R part: Σ r(U_m − U_{m−1} − Δû_ref,m)², DᵀD tridiagonal.
-            for m in 0..nh {
-                h[(m * n + j, m * n + j)] += 2.0 * r * if m + 1 < nh { 2.0 } else { 1.0 };
-                if m + 1 < nh {
-                    h[(m * n + j, (m + 1) * n + j)] -= 2.0 * r;
-                    h[((m + 1) * n + j, m * n + j)] -= 2.0 * r;
-                }
-            }
-            ftau[0] -= 2.0 * r;
-            maps.push(JointMaps { fz, ftau, fref, phi, a_b });
-        }
-        let a_eq = DMatrix::zeros(0, nx);
-        let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
-
-        // Soft problem: x = (U, s_pos (n), s_vel (n)); rows = [C −S; C S] (upper, then lower).
-        let ns = 2 * n;
-        let mut h_soft = DMatrix::zeros(nx + ns, nx + ns);
-        h_soft.view_mut((0, 0), (nx, nx)).copy_from(&h);
-        for k in 0..ns {
-            h_soft[(nx + k, nx + k)] = cfg.soft.weight;
-        }
-        let mut c_soft = DMatrix::zeros(2 * n_rows, nx + ns);
-        c_soft.view_mut((0, 0), (n_rows, nx)).copy_from(&c);
-        c_soft.view_mut((n_rows, 0), (n_rows, nx)).copy_from(&c);
-        for row in 0..n_rows {
-            let j = row % n;
-            let slack = if row < n_vel { nx + n + j } else { nx + j };
-            c_soft[(row, slack)] = -1.0;
-            c_soft[(n_rows + row, slack)] = 1.0;
-        }
-        let soft_solver =
-            Solver::new(&h_soft, &DMatrix::zeros(0, nx + ns), &c_soft, cfg.qp).map_err(qp_error)?;
-        let mut f_soft = DVector::zeros(nx + ns);
-        for k in 0..ns {
-            f_soft[nx + k] = cfg.soft.penalty;
-        }
-        let mut lb = DVector::zeros(nx);
-        let mut ub = DVector::zeros(nx);
-        let mut lb_soft = DVector::zeros(nx + ns);
-        let mut ub_soft = DVector::from_element(nx + ns, f64::INFINITY);
-        for i in 0..nh {
-            for j in 0..n {
-                lb[i * n + j] = -cfg.torque_limit[j];
-                ub[i * n + j] = cfg.torque_limit[j];
-            }
-        }
-        lb_soft.rows_mut(0, nx).copy_from(&lb);
-        ub_soft.rows_mut(0, nx).copy_from(&ub);
-        let mut l_soft = DVector::from_element(2 * n_rows, f64::NEG_INFINITY);
-        let mut u_soft = DVector::from_element(2 * n_rows, f64::INFINITY);
-        l_soft.rows_mut(0, n_rows).fill(f64::NEG_INFINITY);
-        u_soft.rows_mut(n_rows, n_rows).fill(f64::INFINITY);
+        let w = &cfg.state_weight;
+        let maps: Vec<JointMaps> = (0..n)
+            .map(|j| {
+                let qw = Vector4::new(w[j], w[n + j], w[2 * n + j], w[3 * n + j]);
+                JointMaps::new(cfg.g_bar[j], dt, nh, qw, cfg.input_weight[j])
+            })
+            .collect();
+        let blocks = if cfg.split_joints {
+            (0..n).map(|j| Block::new(vec![j], format!("impc_joint{j}"), &maps, &cfg)).collect()
+        } else {
+            Block::new((0..n).collect(), "impc".into(), &maps, &cfg).map(|b| vec![b])
+        }?;
         Ok(Self {
             n,
             horizon: nh,
@@ -418,44 +550,19 @@ impl Impc {
             limit: cfg.torque_limit,
             pos: cfg.position_limit,
             vel: cfg.velocity_limit,
-            soft_penalty: cfg.soft.penalty,
             maps,
-            h,
-            c,
-            a_eq,
-            b_eq: DVector::zeros(0),
-            f: DVector::zeros(nx),
-            l: DVector::zeros(n_rows),
-            u: DVector::zeros(n_rows),
-            lb,
-            ub,
-            solver,
-            hard_status: Status::Solved,
-            h_soft,
-            c_soft,
-            a_eq_soft: DMatrix::zeros(0, nx + ns),
-            f_soft,
-            l_soft,
-            u_soft,
-            lb_soft,
-            ub_soft,
-            soft_solver,
-            soft_status: None,
+            blocks,
             z0: vec![Vector4::zeros(); n],
             q_ref: DMatrix::zeros(n, nh + 2),
             v_ref: DMatrix::zeros(n, nh + 2),
             rho: DVector::zeros(2 * nh),
-            plan: DVector::zeros(nx),
-            plan_age: 0,
-            have_plan: false,
+            plan: DVector::zeros(n * nh),
+            plan_age: vec![0; n],
+            have_plan: vec![false; n],
             prev: (vec![0.0; n], vec![0.0; n]),
             prev_ref: (vec![0.0; n], vec![0.0; n]),
             have_prev: false,
             tau: DVector::zeros(n),
-            mode: QpMode::Hard,
-            iterations: 0,
-            active: 0,
-            slack: 0.0,
             preview_missing: 0,
             softened_steps: 0,
             fallback_steps: 0,
@@ -467,22 +574,22 @@ impl Impc {
         self.horizon
     }
 
-    /// What happened to the QP in the last step.
+    /// What happened to the QPs in the last step: the worst over the blocks.
     pub fn mode(&self) -> QpMode {
-        self.mode
+        self.blocks.iter().map(|b| b.mode).max_by_key(|m| *m as u8).unwrap_or(QpMode::Hard)
     }
 
-    /// Steps since reset in which the state constraints had to be softened.
+    /// Steps since reset in which some state constraint had to be softened.
     pub fn softened_steps(&self) -> usize {
         self.softened_steps
     }
 
-    /// Steps since reset in which no QP was solved and the last plan was used.
+    /// Steps since reset in which some joint got no solved QP and used its last plan.
     pub fn fallback_steps(&self) -> usize {
         self.fallback_steps
     }
 
-    /// The torque plan U of the last solved QP (time-major, N·n).
+    /// The torque plan U of the last solved QPs (time-major, N·n).
     pub fn plan(&self) -> &DVector<f64> {
         &self.plan
     }
@@ -534,71 +641,54 @@ impl Impc {
         Ok(())
     }
 
-    /// f and the row bounds of the hard QP from z₀, τ₀ and the reference.
+    /// f and the row bounds of every block from z₀, τ₀ and the reference.
     fn form(&mut self, tau_prev: &DVector<f64>) {
-        let (n, nh) = (self.n, self.horizon);
-        let n_vel = n * (nh - 1);
-        for j in 0..n {
-            let mp = &self.maps[j];
-            let z0 = self.z0[j];
-            for i in 0..nh {
-                self.rho[i] = self.q_ref[(j, i + 1)];
-                self.rho[nh + i] = self.v_ref[(j, i + 1)];
-            }
-            let tp = tau_prev[j];
-            let gt = self.g_bar[j] * self.dt;
-            let r2 = 2.0 * self.r[j];
-            for m in 0..nh {
-                let mut s = mp.ftau[m] * tp;
-                for col in 0..4 {
-                    s += mp.fz[(m, col)] * z0[col];
+        let nh = self.horizon;
+        for block in self.blocks.iter_mut() {
+            let m = block.joints.len();
+            let n_vel = m * (nh - 1);
+            for (b, &j) in block.joints.iter().enumerate() {
+                let mp = &self.maps[j];
+                let z0 = self.z0[j];
+                for i in 0..nh {
+                    self.rho[i] = self.q_ref[(j, i + 1)];
+                    self.rho[nh + i] = self.v_ref[(j, i + 1)];
                 }
-                for col in 0..2 * nh {
-                    s += mp.fref[(m, col)] * self.rho[col];
+                let tp = tau_prev[j];
+                let gt = self.g_bar[j] * self.dt;
+                let r2 = 2.0 * self.r[j];
+                // (3.6): Δû_ref(k+i) = B†(X_ref(k+i+1) − A X_ref(k+i)) = Δ²q̇_ref / (ḡT_s).
+                let v_ref = &self.v_ref;
+                let du = |i: usize| (v_ref[(j, i + 2)] - 2.0 * v_ref[(j, i + 1)] + v_ref[(j, i)]) / gt;
+                for k in 0..nh {
+                    let mut s = mp.ftau[k] * tp;
+                    for col in 0..4 {
+                        s += mp.fz[(k, col)] * z0[col];
+                    }
+                    for col in 0..2 * nh {
+                        s += mp.fref[(k, col)] * self.rho[col];
+                    }
+                    // R part of f: 2r(Dᵀy)_k with y_k = −Δû_ref,k.
+                    s -= r2 * du(k);
+                    if k + 1 < nh {
+                        s += r2 * du(k + 1);
+                    }
+                    block.f[k * m + b] = s;
                 }
-                // (3.6): Δû_ref(k+i) = B†(X_ref(k+i+1) − A X_ref(k+i)) = Δ²q̇_ref / (ḡT_s);
-                // R part of f: 2r(Dᵀy)_m, y_m = −Δû_ref,m (−τ₀ at m = 0 is in ftau).
-                let du = |i: usize| {
-                    (self.v_ref[(j, i + 2)] - 2.0 * self.v_ref[(j, i + 1)] + self.v_ref[(j, i)]) / gt
-                };
-                s -= r2 * du(m);
-                if m + 1 < nh {
-                    s += r2 * du(m + 1);
-                }
-                self.f[m * n + j] = s;
-            }
-            // Row offsets: zᵢ's fixed part Φᵢz₀ − A^{i−1}Bτ₀.
-            for i in 1..nh {
-                let fixed = mp.phi[i] * z0 - mp.a_b[i - 1] * tp;
-                let row = (i - 1) * n + j;
-                self.l[row] = -self.vel[j] - fixed[1];
-                self.u[row] = self.vel[j] - fixed[1];
-                if i >= 2 {
-                    let row = n_vel + (i - 2) * n + j;
-                    self.l[row] = self.pos[j].0 - fixed[0];
-                    self.u[row] = self.pos[j].1 - fixed[0];
+                // Row bounds minus the fixed part Φᵢz₀ − A^{i−1}Bτ₀ of the predicted state.
+                for i in 1..nh {
+                    let fixed = mp.phi[i] * z0 - mp.a_b[i - 1] * tp;
+                    let row = (i - 1) * m + b;
+                    block.l[row] = -self.vel[j] - fixed[1];
+                    block.u[row] = self.vel[j] - fixed[1];
+                    if i >= 2 {
+                        let row = n_vel + (i - 2) * m + b;
+                        block.l[row] = self.pos[j].0 - fixed[0];
+                        block.u[row] = self.pos[j].1 - fixed[0];
+                    }
                 }
             }
         }
-    }
-
-    fn solve_soft(&mut self) -> Status {
-        let nx = self.n * self.horizon;
-        let m = self.l.len();
-        self.f_soft.rows_mut(0, nx).copy_from(&self.f);
-        for k in nx..self.f_soft.len() {
-            self.f_soft[k] = self.soft_penalty;
-        }
-        self.u_soft.rows_mut(0, m).copy_from(&self.u);
-        self.l_soft.rows_mut(m, m).copy_from(&self.l);
-        self.soft_solver.solve_with_bounds(
-            &self.f_soft,
-            &self.b_eq,
-            &self.l_soft,
-            &self.u_soft,
-            &self.lb_soft,
-            &self.ub_soft,
-        )
     }
 }
 
@@ -612,19 +702,14 @@ impl Controller for Impc {
     }
 
     fn reset(&mut self) {
-        self.solver.reset();
-        self.soft_solver.reset();
+        for b in self.blocks.iter_mut() {
+            b.reset();
+        }
         self.plan.fill(0.0);
-        self.plan_age = 0;
-        self.have_plan = false;
+        self.plan_age.fill(0);
+        self.have_plan.fill(false);
         self.have_prev = false;
         self.tau.fill(0.0);
-        self.mode = QpMode::Hard;
-        self.hard_status = Status::Solved;
-        self.soft_status = None;
-        self.iterations = 0;
-        self.active = 0;
-        self.slack = 0.0;
         self.preview_missing = 0;
         self.softened_steps = 0;
         self.fallback_steps = 0;
@@ -649,55 +734,30 @@ impl Controller for Impc {
             self.z0[j] = Vector4::new(meas.q[j], meas.v[j], qp, vp);
         }
         self.form(&meas.tau_prev);
-        let status = self.solver.solve_with_bounds(&self.f, &self.b_eq, &self.l, &self.u, &self.lb, &self.ub);
-        self.hard_status = status;
-        self.soft_status = None;
-        self.iterations = self.solver.iterations();
-        self.slack = 0.0;
-        self.mode = match status {
-            Status::Solved => {
-                self.plan.copy_from(self.solver.x());
-                self.active = self.solver.active_set().len();
-                QpMode::Hard
-            }
-            Status::Infeasible => {
-                // Its working set says nothing useful about the next step: start it cold.
-                self.solver.reset();
-                let s = self.solve_soft();
-                self.soft_status = Some(s);
-                self.iterations += self.soft_solver.iterations();
-                if s == Status::Solved {
-                    let x = self.soft_solver.x();
-                    self.plan.copy_from(&x.rows(0, n * nh));
-                    self.slack = x.rows(n * nh, 2 * n).max();
-                    self.active = self.soft_solver.active_set().len();
-                    QpMode::Softened
-                } else {
-                    self.soft_solver.reset();
-                    QpMode::Fallback
+        let (mut softened, mut fallback) = (false, false);
+        for block in self.blocks.iter_mut() {
+            block.solve();
+            let m = block.joints.len();
+            for (b, &j) in block.joints.iter().enumerate() {
+                if block.mode == QpMode::Fallback {
+                    self.plan_age[j] += 1;
+                    continue;
                 }
+                let x = block.solution();
+                for i in 0..nh {
+                    self.plan[i * n + j] = x[i * m + b];
+                }
+                self.plan_age[j] = 0;
+                self.have_plan[j] = true;
             }
-            Status::IterationLimit | Status::InvalidInput(_) => {
-                self.solver.reset();
-                QpMode::Fallback
-            }
-        };
-        match self.mode {
-            QpMode::Hard | QpMode::Softened => {
-                self.have_plan = true;
-                self.plan_age = 0;
-            }
-            QpMode::Fallback => self.plan_age += 1,
+            softened |= block.mode == QpMode::Softened;
+            fallback |= block.mode == QpMode::Fallback;
         }
-        if self.mode == QpMode::Softened {
-            self.softened_steps += 1;
-        }
-        if self.mode == QpMode::Fallback {
-            self.fallback_steps += 1;
-        }
-        let idx = self.plan_age.min(nh - 1);
+        self.softened_steps += softened as usize;
+        self.fallback_steps += fallback as usize;
         for j in 0..n {
-            let t = if self.have_plan { self.plan[idx * n + j] } else { meas.tau_prev[j] };
+            let idx = self.plan_age[j].min(nh - 1);
+            let t = if self.have_plan[j] { self.plan[idx * n + j] } else { meas.tau_prev[j] };
             let t = if t.is_finite() { t } else { 0.0 };
             self.tau[j] = t.clamp(-self.limit[j], self.limit[j]);
         }
@@ -718,48 +778,52 @@ impl Controller for Impc {
             .collect()
     }
 
+    /// `qp_mode`: 0 hard, 1 softened, 2 fallback (worst block); iterations and active
+    /// constraints summed over the blocks; the largest slack.
     fn diagnostics(&self, out: &mut [f64]) {
-        out[0] = self.mode as u8 as f64;
-        out[1] = self.iterations as f64;
-        out[2] = self.active as f64;
-        out[3] = self.slack;
+        out[0] = self.mode() as u8 as f64;
+        out[1] = self.blocks.iter().map(|b| b.iterations).sum::<usize>() as f64;
+        out[2] = self.blocks.iter().map(|b| b.active).sum::<usize>() as f64;
+        out[3] = self.blocks.iter().map(|b| b.slack).fold(0.0, f64::max);
         out[4] = self.preview_missing as f64;
     }
 
     fn visit_qps(&self, visit: &mut dyn FnMut(&QpSnapshot<'_>)) {
-        visit(&QpSnapshot {
-            name: "impc",
-            constant_matrices: true,
-            h: &self.h,
-            f: &self.f,
-            a_eq: &self.a_eq,
-            b_eq: &self.b_eq,
-            c: &self.c,
-            l: &self.l,
-            u: &self.u,
-            lb: &self.lb,
-            ub: &self.ub,
-            x: self.solver.x(),
-            status: self.hard_status,
-            iterations: self.solver.iterations(),
-        });
-        if let Some(status) = self.soft_status {
+        for b in &self.blocks {
             visit(&QpSnapshot {
-                name: "impc_soft",
+                name: &b.name,
                 constant_matrices: true,
-                h: &self.h_soft,
-                f: &self.f_soft,
-                a_eq: &self.a_eq_soft,
-                b_eq: &self.b_eq,
-                c: &self.c_soft,
-                l: &self.l_soft,
-                u: &self.u_soft,
-                lb: &self.lb_soft,
-                ub: &self.ub_soft,
-                x: self.soft_solver.x(),
-                status,
-                iterations: self.soft_solver.iterations(),
+                h: &b.h,
+                f: &b.f,
+                a_eq: &b.a_eq,
+                b_eq: &b.b_eq,
+                c: &b.c,
+                l: &b.l,
+                u: &b.u,
+                lb: &b.lb,
+                ub: &b.ub,
+                x: b.solver.x(),
+                status: b.status,
+                iterations: b.solver.iterations(),
             });
+            if let Some(status) = b.soft_status {
+                visit(&QpSnapshot {
+                    name: &b.soft_name,
+                    constant_matrices: true,
+                    h: &b.h_soft,
+                    f: &b.f_soft,
+                    a_eq: &b.a_eq_soft,
+                    b_eq: &b.b_eq,
+                    c: &b.c_soft,
+                    l: &b.l_soft,
+                    u: &b.u_soft,
+                    lb: &b.lb_soft,
+                    ub: &b.ub_soft,
+                    x: b.soft_solver.x(),
+                    status,
+                    iterations: b.soft_solver.iterations(),
+                });
+            }
         }
     }
 }
@@ -836,13 +900,17 @@ mod tests {
         (j_total, states)
     }
 
-    fn qp_objective(c: &Impc, u: &DVector<f64>) -> f64 {
-        0.5 * (u.transpose() * &c.h * u)[0] + c.f.dot(u)
+    fn qp_objective(b: &Block, u: &DVector<f64>) -> f64 {
+        0.5 * (u.transpose() * &b.h * u)[0] + b.f.dot(u)
+    }
+
+    fn dense() -> ImpcConfig {
+        ImpcConfig { split_joints: false, ..config() }
     }
 
     #[test]
     fn condensed_qp_is_the_ocp_of_3_9() {
-        let mut c = Impc::new(config()).unwrap();
+        let mut c = Impc::new(dense()).unwrap();
         let tau = [0.5, -0.3, 1.2];
         let m = measurement([0.1, -0.05, 0.7], [0.4, 0.1, -0.6], tau);
         c.step(&m, &reference(0.3, 15)).unwrap();
@@ -851,19 +919,20 @@ mod tests {
         let u2 = DVector::from_fn(nx, |i, _| (1.1 * i as f64 + 0.2).cos() * 2.0);
         let (j1, s1) = cost_direct(&c, &tau, u1.as_slice());
         let (j2, _) = cost_direct(&c, &tau, u2.as_slice());
-        let (q1, q2) = (qp_objective(&c, &u1), qp_objective(&c, &u2));
+        let blk = &c.blocks[0];
+        let (q1, q2) = (qp_objective(blk, &u1), qp_objective(blk, &u2));
         // Same function up to a constant.
         assert!(((j1 - j2) - (q1 - q2)).abs() <= 1e-8 * (j1.abs() + j2.abs()), "{j1} {j2} {q1} {q2}");
         // State rows: C·U + fixed part = the simulated q̇ (i = 1 … N−1) and q (i = 2 … N−1).
-        let cu = &c.c * &u1;
+        let cu = &blk.c * &u1;
         for j in 0..3 {
             for i in 1..15 {
                 let row = (i - 1) * 3 + j;
-                let fixed = c.vel[j] - c.u[row];
+                let fixed = c.vel[j] - blk.u[row];
                 assert!((cu[row] + fixed - s1[j][i][1]).abs() < 1e-9, "v j{j} i{i}");
                 if i >= 2 {
                     let row = 42 + (i - 2) * 3 + j;
-                    let fixed = c.pos[j].1 - c.u[row];
+                    let fixed = c.pos[j].1 - blk.u[row];
                     assert!((cu[row] + fixed - s1[j][i][0]).abs() < 1e-12, "q j{j} i{i}");
                 }
             }
@@ -887,7 +956,7 @@ mod tests {
         // Scenario 3 (1.1 rad on every joint), joint 3 running into its limit: constraints active.
         let mut cfg = config();
         cfg.position_limit = vec![(-1.1, 1.1); 3];
-        let mut c = Impc::new(cfg).unwrap();
+        let mut c = Impc::new(ImpcConfig { split_joints: false, ..cfg }).unwrap();
         let m = measurement([0.1, 0.0, 1.095], [0.3, 0.1, 1.5], [0.2, 0.1, 0.5]);
         let mut r = reference(0.0, 15);
         r.joint.as_mut().unwrap().q[2] = 1.3;
@@ -895,14 +964,15 @@ mod tests {
             p.joint.as_mut().unwrap().q[2] = 1.3;
         }
         c.step(&m, &r).unwrap();
-        assert_eq!(c.mode(), QpMode::Hard, "{:?}", c.hard_status);
-        assert!(c.solver.active_set().iter().any(|a| matches!(a, tdectl_qp::Active::Row(..))));
-        let hard = c.plan().clone();
-        assert_eq!(c.solve_soft(), Status::Solved);
-        let x = c.soft_solver.x();
+        assert_eq!(c.mode(), QpMode::Hard);
+        let blk = &mut c.blocks[0];
+        assert!(blk.solver.active_set().iter().any(|a| matches!(a, tdectl_qp::Active::Row(..))));
+        let hard = blk.solver.x().clone();
+        assert_eq!(blk.solve_soft(), Status::Solved);
+        let x = blk.soft_solver.x();
         assert!(x.rows(45, 6).amax() < 1e-9, "slack {}", x.rows(45, 6));
         let d = (x.rows(0, 45) - &hard).amax();
-        assert!(d < 1e-6, "{d} row multipliers {}", c.solver.row_multipliers().amax());
+        assert!(d < 1e-6, "{d}");
     }
 
     #[test]
@@ -933,7 +1003,7 @@ mod tests {
         let mut capped = Impc::new(cfg).unwrap();
         capped.step(&m, &reference(0.0, 15)).unwrap();
         capped.plan.copy_from(&plan);
-        capped.have_plan = true;
+        capped.have_plan.fill(true);
         let hard = measurement([0.0, 0.0, 1.09], [2.0, -1.9, 1.9], [3.9, -3.9, 3.9]);
         let tau = capped.step(&hard, &reference(0.001, 15)).unwrap().clone();
         assert_eq!(capped.mode(), QpMode::Fallback);
@@ -941,6 +1011,30 @@ mod tests {
             assert_eq!(tau[j], plan[3 + j].clamp(-4.0, 4.0), "the plan's next input");
         }
         assert_eq!(capped.fallback_steps(), 1);
+    }
+
+    #[test]
+    fn one_qp_per_joint_gives_the_dense_qp_torques() {
+        // Scenario 5 limits, a state that activates position, velocity and torque constraints.
+        let mut cfg = config();
+        cfg.position_limit = vec![(-1.1, 1.1); 3];
+        cfg.torque_limit = vec![2.0; 3];
+        let mut split = Impc::new(cfg.clone()).unwrap();
+        let mut one = Impc::new(ImpcConfig { split_joints: false, ..cfg }).unwrap();
+        assert_eq!((split.blocks.len(), one.blocks.len()), (3, 1));
+        let mut active = 0;
+        for k in 0..300 {
+            let t = k as f64 * TS;
+            let q = [0.5 * t.sin(), -0.2 + 0.1 * t, 1.07 + 0.02 * (9.0 * t).sin()];
+            let v = [1.5 * t.cos(), 0.3, 1.8 * (9.0 * t).cos()];
+            let m = measurement(q, v, [1.9 * (3.0 * t).sin(), -0.5, 1.0]);
+            let a = split.step(&m, &reference(t, 15)).unwrap().clone();
+            let b = one.step(&m, &reference(t, 15)).unwrap().clone();
+            assert_eq!(split.mode(), one.mode(), "step {k}");
+            assert!((&a - &b).amax() < 1e-7, "step {k}: {a} vs {b}");
+            active += one.blocks[0].active;
+        }
+        assert!(active > 300, "constraints were active ({active})");
     }
 
     #[test]

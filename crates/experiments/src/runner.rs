@@ -18,6 +18,7 @@ use tdectl_control::aismc::{Aismc, AismcConfig, Barrier};
 use tdectl_control::asmc::{Asmc, AsmcConfig};
 use tdectl_control::computed_torque::{ComputedTorque, ComputedTorqueConfig};
 use tdectl_control::ibs::{Ibs, IbsConfig, TdcConfig};
+use tdectl_control::impc::{Impc, ImpcConfig, SoftConstraints};
 use tdectl_control::pd::{Pd, PdConfig};
 use tdectl_control::{Controller, TaskKind};
 use tdectl_model::spatial::{rotation_exp, rotation_log, Vec3};
@@ -391,8 +392,9 @@ fn asmc(spec: &AsmcSpec, d: AsmcConfig, s: &Scenario, n: usize) -> ExperimentRes
     })?))
 }
 
-fn controller(s: &Scenario, model: &Model, torque_limit: &[f64]) -> ExperimentResult<Box<dyn Controller>> {
+fn controller(s: &Scenario, model: &Model, limits: &Limits) -> ExperimentResult<Box<dyn Controller>> {
     let n = model.nv();
+    let torque_limit = &limits.2;
     Ok(match &s.controller {
         ControllerSpec::Asmc(spec) => asmc(spec, AsmcConfig::chapter2(torque_limit.to_vec()), s, n)?,
         ControllerSpec::Tsmc(spec) => asmc(spec, AsmcConfig::chapter3(torque_limit.to_vec()), s, n)?,
@@ -502,6 +504,49 @@ fn controller(s: &Scenario, model: &Model, torque_limit: &[f64]) -> ExperimentRe
                 torque_limit: torque_limit.to_vec(),
             })?)
         }
+        ControllerSpec::Impc {
+            g_bar: g,
+            horizon,
+            state_weight,
+            input_weight,
+            soft_penalty,
+            soft_weight,
+            max_iterations,
+            split_joints,
+        } => {
+            let d = ImpcConfig::dissertation(
+                s.sample_time,
+                torque_limit.to_vec(),
+                limits.0.clone(),
+                limits.1.clone(),
+            );
+            let state_weight = match state_weight {
+                None => ImpcConfig::block_weights(&[500.0, 10.0, 50.0, 1.0], n),
+                Some(w) if w.len() == 4 => ImpcConfig::block_weights(&[w[0], w[1], w[2], w[3]], n),
+                Some(w) if w.len() == 4 * n => w.clone(),
+                Some(w) => {
+                    return Err(ExperimentError::Scenario {
+                        key: "controller.state_weight".into(),
+                        value: format!("{w:?}"),
+                        reason: format!("needs 4 block weights or {} entries (4 per joint)", 4 * n),
+                    })
+                }
+            };
+            let qp = tdectl_qp::Settings { max_iterations: max_iterations.unwrap_or(500), ..d.qp };
+            Box::new(Impc::new(ImpcConfig {
+                g_bar: g_bar(g, s, n)?,
+                horizon: horizon.unwrap_or(d.horizon),
+                state_weight,
+                input_weight: or_default(input_weight, "controller.input_weight", n, &[5.0])?,
+                soft: SoftConstraints {
+                    penalty: soft_penalty.unwrap_or(d.soft.penalty),
+                    weight: soft_weight.unwrap_or(d.soft.weight),
+                },
+                qp,
+                split_joints: split_joints.unwrap_or(d.split_joints),
+                ..d
+            })?)
+        }
         ControllerSpec::Pd { kp, kd } => Box::new(Pd::new(
             PdConfig {
                 kp: kp.expand("controller.kp", n)?,
@@ -537,7 +582,7 @@ fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
     };
     let plant = Plant::new(model.clone(), plant_settings, &q0)?;
     let limits = limits(s, &model)?;
-    let ctrl = controller(s, &model, &limits.2)?;
+    let ctrl = controller(s, &model, &limits)?;
     let controller_name = ctrl.name().to_string();
     let diag_names = ctrl.diagnostic_names();
     let template = reference.template();

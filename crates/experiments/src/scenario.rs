@@ -433,6 +433,34 @@ pub enum ControllerSpec {
         #[serde(default)]
         gamma: Option<ScalarOrVec>,
     },
+    /// IMPC (3.2)–(3.10), Sec. 3.4.1 values; the limits are the scenario's `[limits]`.
+    Impc {
+        /// ḡ = M̄⁻¹.
+        #[serde(default)]
+        g_bar: Option<ScalarOrVec>,
+        /// Prediction horizon N (15).
+        #[serde(default)]
+        horizon: Option<usize>,
+        /// Q diagonal: 4 block weights for (q, q̇, q(k−1), q̇(k−1)) ([500, 10, 50, 1]) or 4n
+        /// entries in that order.
+        #[serde(default)]
+        state_weight: Option<Vec<f64>>,
+        /// R diagonal (5).
+        #[serde(default)]
+        input_weight: Option<ScalarOrVec>,
+        /// Exact-penalty weight ρ of the softened state constraints (1e6).
+        #[serde(default)]
+        soft_penalty: Option<f64>,
+        /// Quadratic slack weight w (1e6).
+        #[serde(default)]
+        soft_weight: Option<f64>,
+        /// QP iteration cap per step (500).
+        #[serde(default)]
+        max_iterations: Option<usize>,
+        /// One QP per joint (true, exact for diagonal ḡ, Q, R) or one dense QP for all (false).
+        #[serde(default)]
+        split_joints: Option<bool>,
+    },
     /// Computed torque on the nominal model (not in the dissertation).
     ComputedTorque {
         /// K_P (64).
