@@ -72,6 +72,8 @@ pub struct StepTimes {
     pub p50: f64,
     /// 99th percentile.
     pub p99: f64,
+    /// 99.9th percentile.
+    pub p999: f64,
     /// Maximum.
     pub max: f64,
 }
@@ -84,7 +86,50 @@ impl StepTimes {
         }
         times.sort_unstable();
         let at = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize] as f64 / 1000.0;
-        Self { p50: at(0.5), p99: at(0.99), max: *times.last().unwrap() as f64 / 1000.0 }
+        Self { p50: at(0.5), p99: at(0.99), p999: at(0.999), max: *times.last().unwrap() as f64 / 1000.0 }
+    }
+}
+
+/// What the QPs of a predictive controller did over a run, from its `qp_mode` and
+/// `qp_iterations` diagnostics.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct QpStats {
+    /// Active-set iterations per step (all QPs of the step): median.
+    pub iterations_p50: f64,
+    /// 99th percentile.
+    pub iterations_p99: f64,
+    /// Maximum.
+    pub iterations_max: f64,
+    /// Steps in which the state constraints had to be softened (the hard QP was infeasible).
+    pub softened_steps: usize,
+    /// Steps in which no QP was solved and the last plan was used.
+    pub fallback_steps: usize,
+    /// Time of the first softened step, s.
+    pub first_softened: Option<f64>,
+    /// Time of the first fallback step, s.
+    pub first_fallback: Option<f64>,
+}
+
+impl QpStats {
+    /// From per-step iteration counts (sorted in place) and (time, mode) events.
+    pub fn new(iterations: &mut [f64], modes: &[(f64, f64)]) -> Self {
+        iterations.sort_unstable_by(f64::total_cmp);
+        let at = |p: f64| {
+            iterations
+                .get(((iterations.len().max(1) - 1) as f64 * p).round() as usize)
+                .copied()
+                .unwrap_or(0.0)
+        };
+        let first = |m: f64| modes.iter().find(|(_, x)| *x == m).map(|(t, _)| *t);
+        Self {
+            iterations_p50: at(0.5),
+            iterations_p99: at(0.99),
+            iterations_max: iterations.last().copied().unwrap_or(0.0),
+            softened_steps: modes.iter().filter(|(_, m)| *m == 1.0).count(),
+            fallback_steps: modes.iter().filter(|(_, m)| *m == 2.0).count(),
+            first_softened: first(1.0),
+            first_fallback: first(2.0),
+        }
     }
 }
 
@@ -101,13 +146,23 @@ pub struct JointCost {
     prev_de: Vec<f64>,
     prev_tau: Vec<f64>,
     sum: f64,
+    input_sum: f64,
     count: usize,
 }
 
 impl JointCost {
     /// Weights and joint count.
     pub fn new(q: [f64; 4], r: f64, n: usize) -> Self {
-        Self { q, r, prev_e: vec![0.0; n], prev_de: vec![0.0; n], prev_tau: vec![0.0; n], sum: 0.0, count: 0 }
+        Self {
+            q,
+            r,
+            prev_e: vec![0.0; n],
+            prev_de: vec![0.0; n],
+            prev_tau: vec![0.0; n],
+            sum: 0.0,
+            input_sum: 0.0,
+            count: 0,
+        }
     }
 
     /// One period: position and velocity errors and the torque command.
@@ -122,6 +177,7 @@ impl JointCost {
                 + self.q[2] * pe * pe
                 + self.q[3] * pde * pde;
             j += self.r * dtau * dtau;
+            self.input_sum += self.r * dtau * dtau;
             self.prev_e[i] = e[i];
             self.prev_de[i] = de[i];
             self.prev_tau[i] = tau[i];
@@ -133,6 +189,11 @@ impl JointCost {
     /// The average.
     pub fn value(&self) -> f64 {
         self.sum / self.count.max(1) as f64
+    }
+
+    /// The average of the input term ‖Δτ‖²_R alone (the state term is `value()` minus it).
+    pub fn input_part(&self) -> f64 {
+        self.input_sum / self.count.max(1) as f64
     }
 }
 

@@ -5,7 +5,7 @@
 use crate::build::{build_reference, initial_configuration};
 use crate::error::{ExperimentError, ExperimentResult};
 use crate::log::{write_atomically, RunLog};
-use crate::metrics::{ErrorStats, JointCost, StepTimes, TaskCost, Violation};
+use crate::metrics::{ErrorStats, JointCost, QpStats, StepTimes, TaskCost, Violation};
 use crate::plot::{plot_panels, plot_xy, Panel, Series};
 use crate::scenario::{
     AsmcSpec, ControllerSpec, DisturbanceSpec, FrictionSpec, LoadedScenario, ScalarOrVec, Scenario,
@@ -53,6 +53,8 @@ pub struct Violations {
 pub struct Costs {
     /// (3.63) for a joint-space reference.
     pub joint: Option<f64>,
+    /// Its input term ‖Δτ‖²_R alone (the rest is the tracking term ‖E‖²_Q).
+    pub joint_input: Option<f64>,
     /// (4.36) per task, in priority order, for a task-space reference.
     pub tasks: Vec<(String, f64)>,
 }
@@ -92,6 +94,9 @@ pub struct Summary {
     pub violations: Violations,
     /// Controller time per step, µs.
     pub step_time_us: StepTimes,
+    /// For controllers that solve QPs (diagnostics `qp_mode`, `qp_iterations`): iterations,
+    /// softened and fallback steps.
+    pub qp: Option<QpStats>,
     /// Wall time of the closed loop, s.
     pub wall_time_s: f64,
 }
@@ -778,6 +783,7 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
         max_abs_true: stats_true.max_abs().to_vec(),
         cost: Costs {
             joint: joint_ref.then(|| joint_cost.value()),
+            joint_input: joint_ref.then(|| joint_cost.input_part()),
             tasks: infos
                 .iter()
                 .zip(&template.tasks)
@@ -787,10 +793,21 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
         },
         violations,
         step_time_us: StepTimes::from_ns(&mut times),
+        qp: qp_stats(&log, &diag_names),
         wall_time_s,
     };
     write_outputs(&summary, &log, &template, &diag_names, opts)?;
     Ok(summary)
+}
+
+/// QP statistics from the `qp_iterations` and `qp_mode` diagnostics columns, if there are any.
+fn qp_stats(log: &RunLog, names: &[String]) -> Option<QpStats> {
+    let col = |name: &str| names.iter().any(|n| n == name).then(|| log.column(name)).flatten();
+    let mut iterations = col("qp_iterations")?.to_vec();
+    let t = log.column("t")?;
+    let modes: Vec<(f64, f64)> =
+        col("qp_mode").map(|m| t.iter().copied().zip(m.iter().copied()).collect()).unwrap_or_default();
+    Some(QpStats::new(&mut iterations, &modes))
 }
 
 /// Write everything into `<out>.partial-<pid>`, then swap it in.

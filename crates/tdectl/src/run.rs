@@ -54,7 +54,22 @@ pub fn describe(summary: &Summary, out: &Path) -> String {
         v.torque.max_excess, v.torque.time_beyond
     );
     let t = &summary.step_time_us;
-    s += &format!("  controller step: p50 {:.2} µs, p99 {:.2} µs, max {:.2} µs\n", t.p50, t.p99, t.max);
+    s += &format!(
+        "  controller step: p50 {:.2} µs, p99 {:.2} µs, p99.9 {:.2} µs, max {:.2} µs\n",
+        t.p50, t.p99, t.p999, t.max
+    );
+    if let Some(q) = &summary.qp {
+        s += &format!(
+            "  QP: iterations per step p50 {} / p99 {} / max {}; softened {} steps{}, fallback {} steps{}\n",
+            q.iterations_p50,
+            q.iterations_p99,
+            q.iterations_max,
+            q.softened_steps,
+            q.first_softened.map_or(String::new(), |t| format!(" (first at {t:.3} s)")),
+            q.fallback_steps,
+            q.first_fallback.map_or(String::new(), |t| format!(" (first at {t:.3} s)")),
+        );
+    }
     s += &format!("  wrote {}\n", out.display());
     s
 }
