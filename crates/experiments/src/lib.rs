@@ -7,6 +7,7 @@
 
 #![warn(missing_docs)]
 
+mod bench;
 mod build;
 mod error;
 pub mod log;
@@ -15,6 +16,7 @@ pub mod plot;
 mod runner;
 pub mod scenario;
 
+pub use bench::{bench_scenario, BenchReport};
 pub use error::{ExperimentError, ExperimentResult};
 pub use log::{write_atomically, LogError, RunLog};
 pub use plot::{plot_panels, plot_xy, Panel, PlotError, Series};

@@ -564,17 +564,17 @@ fn controller(s: &Scenario, model: &Model, limits: &Limits) -> ExperimentResult<
 }
 
 /// Everything a run needs, built and checked.
-struct Prepared {
-    model: Model,
-    cl: ClosedLoop<'static>,
-    controller_name: String,
-    diag_names: Vec<String>,
+pub(crate) struct Prepared {
+    pub(crate) model: Model,
+    pub(crate) cl: ClosedLoop<'static>,
+    pub(crate) controller_name: String,
+    pub(crate) diag_names: Vec<String>,
     template: tdectl_control::ReferenceSample,
     infos: Vec<TaskInfo>,
     limits: Limits,
 }
 
-fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
+pub(crate) fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
     let s = &loaded.scenario;
     let model = load_model(s, &loaded.base_dir)?;
     let n = model.nv();

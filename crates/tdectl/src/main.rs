@@ -2,6 +2,7 @@
 //!
 //! Exit codes: 0 success, 2 bad input (the message names the field and value), 1 other failure.
 
+mod bench;
 mod compare;
 mod demo;
 mod inspect;
@@ -29,6 +30,8 @@ enum Command {
     Run(run::Args),
     /// Run several scenarios and parameter variations in parallel into one table.
     Sweep(sweep::Args),
+    /// Time a scenario's controller per step (p50/p99/p99.9/max, QP iterations); writes nothing.
+    Bench(bench::Args),
     /// Overlay the same log columns of several runs in one PNG.
     Compare(compare::Args),
 }
@@ -70,6 +73,7 @@ fn main() -> ExitCode {
         Command::Run(a) => run::run(&a),
         Command::Sweep(a) => sweep::run(&a),
         Command::Compare(a) => compare::run(&a),
+        Command::Bench(a) => bench::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
