@@ -13,6 +13,7 @@ mod error;
 pub mod log;
 pub mod metrics;
 pub mod plot;
+pub mod qp_dump;
 mod runner;
 pub mod scenario;
 
@@ -20,5 +21,6 @@ pub use bench::{bench_scenario, BenchReport};
 pub use error::{ExperimentError, ExperimentResult};
 pub use log::{write_atomically, LogError, RunLog};
 pub use plot::{plot_panels, plot_xy, Panel, PlotError, Series};
+pub use qp_dump::{QpDump, StepRange};
 pub use runner::{check_scenario, run_scenario, Costs, RunOptions, Summary, Violations};
 pub use scenario::{load_scenario, parse_scenario, LoadedScenario, Scenario};

@@ -7,6 +7,7 @@ use crate::error::{ExperimentError, ExperimentResult};
 use crate::log::{write_atomically, RunLog};
 use crate::metrics::{ErrorStats, JointCost, QpStats, StepTimes, TaskCost, Violation};
 use crate::plot::{plot_panels, plot_xy, Panel, Series};
+use crate::qp_dump::{QpDump, QpWriter};
 use crate::scenario::{
     AsmcSpec, ControllerSpec, DisturbanceSpec, FrictionSpec, LoadedScenario, ScalarOrVec, Scenario,
 };
@@ -35,6 +36,15 @@ pub struct RunOptions {
     pub out_dir: PathBuf,
     /// Render PNG plots.
     pub plots: bool,
+    /// Write the QPs the controller solved (JSON lines) for replay elsewhere.
+    pub dump_qp: Option<QpDump>,
+}
+
+impl RunOptions {
+    /// Output directory and plots, no QP dump.
+    pub fn new(out_dir: impl Into<PathBuf>, plots: bool) -> Self {
+        Self { out_dir: out_dir.into(), plots, dump_qp: None }
+    }
 }
 
 /// Violations per limit kind.
@@ -680,10 +690,28 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
     let mut failure: Option<ExperimentError> = None;
     let mut last_time = 0.0;
 
+    let mut dump = match &opts.dump_qp {
+        Some(d) => {
+            if let Some(dir) = d.path.parent().filter(|p| !p.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| ExperimentError::Io { path: dir.to_path_buf(), message: e.to_string() })?;
+            }
+            Some(QpWriter::create(d)?)
+        }
+        None => None,
+    };
+
     let wall = Instant::now();
     let status = cl.run(|r: &StepRecord| {
         if failure.is_some() {
             return;
+        }
+        if let Some(w) = dump.as_mut().filter(|w| w.wants(r.k)) {
+            r.controller.visit_qps(&mut |qp| {
+                if failure.is_none() {
+                    failure = w.write(r.k, r.time, qp).err();
+                }
+            });
         }
         last_time = r.time + s.sample_time;
         let m = r.measurement;
@@ -753,10 +781,36 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
         if let Err(err) = log.push_row(&row) {
             failure = Some(ExperimentError::Output(err.to_string()));
         }
-    })?;
+    });
     let wall_time_s = wall.elapsed().as_secs_f64();
-    if let Some(err) = failure {
-        return Err(err);
+    let status = match (status, failure) {
+        (Ok(status), None) => status,
+        (Err(e), _) => {
+            if let Some(w) = dump {
+                w.abandon();
+            }
+            return Err(e.into());
+        }
+        (_, Some(err)) => {
+            if let Some(w) = dump {
+                w.abandon();
+            }
+            return Err(err);
+        }
+    };
+    if let Some(w) = dump.as_ref().filter(|w| w.lines() == 0) {
+        let range = w.range();
+        let name = controller_name.clone();
+        if let Some(w) = dump {
+            w.abandon();
+        }
+        return Err(ExperimentError::Scenario {
+            key: "--dump-qp".into(),
+            value: format!("steps {range}"),
+            reason: format!(
+                "controller {name} solved no QP in those steps (only QP-based controllers have QPs to dump)"
+            ),
+        });
     }
     let (status, status_detail) = match status {
         LoopStatus::Ok => ("ok".to_string(), None),
@@ -796,7 +850,18 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
         qp: qp_stats(&log, &diag_names),
         wall_time_s,
     };
-    write_outputs(&summary, &log, &template, &diag_names, opts)?;
+    match write_outputs(&summary, &log, &template, &diag_names, opts) {
+        Ok(()) => {}
+        Err(e) => {
+            if let Some(w) = dump {
+                w.abandon();
+            }
+            return Err(e);
+        }
+    }
+    if let Some(w) = dump {
+        w.finish()?;
+    }
     Ok(summary)
 }
 

@@ -39,7 +39,7 @@ fn err(text: &str, overrides: &[&str]) -> String {
             // Errors that need the robot surface when the run is built.
             let loaded = LoadedScenario { scenario: s, name: "t".into(), base_dir: PathBuf::from(".") };
             let out = scratch("never");
-            let e = run_scenario(&loaded, &RunOptions { out_dir: out.join("run"), plots: false })
+            let e = run_scenario(&loaded, &RunOptions::new(out.join("run"), false))
                 .expect_err("expected an error");
             assert!(!out.join("run").exists(), "output written for bad input: {e}");
             e.to_string()
@@ -51,7 +51,7 @@ fn err(text: &str, overrides: &[&str]) -> String {
 #[test]
 fn every_example_scenario_builds() {
     let mut seen = 0;
-    for dir in ["scenarios", "scenarios/ch2"] {
+    for dir in ["scenarios", "scenarios/ch2", "scenarios/ch3"] {
         for entry in std::fs::read_dir(root().join(dir)).unwrap() {
             let p = entry.unwrap().path();
             if p.extension().is_some_and(|e| e == "toml") {
@@ -168,7 +168,7 @@ fn run_text(text: &str, overrides: &[&str], out: &Path, plots: bool) -> Summary 
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let scenario = parse_scenario(text, &o, "test.toml").unwrap();
     let loaded = LoadedScenario { scenario, name: "t".into(), base_dir: root().join("scenarios") };
-    run_scenario(&loaded, &RunOptions { out_dir: out.to_path_buf(), plots }).unwrap()
+    run_scenario(&loaded, &RunOptions::new(out, plots)).unwrap()
 }
 
 #[test]

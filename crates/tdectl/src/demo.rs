@@ -91,7 +91,7 @@ fn table_2_1(out: &Path) -> Result<[[[f64; 4]; 4]; 3], CliError> {
                 .map_err(to_cli)?;
             let run_name = format!("ch2-table2.1-{name}-{}g", PAYLOADS_G[p]);
             let loaded = LoadedScenario { scenario, name: run_name.clone(), base_dir: PathBuf::from(".") };
-            run_scenario(&loaded, &RunOptions { out_dir: out.join(run_name), plots: false }).map_err(to_cli)
+            run_scenario(&loaded, &RunOptions::new(out.join(run_name), false)).map_err(to_cli)
         })
         .collect();
     let mut table = [[[0.0; 4]; 4]; 3];
@@ -130,7 +130,7 @@ fn example_runs(out: &Path) -> Result<Vec<(Summary, PathBuf)>, CliError> {
             let loaded = LoadedScenario { scenario, name: name.to_string(), base_dir: PathBuf::from(".") };
             let dir = out.join(name);
             let summary =
-                run_scenario(&loaded, &RunOptions { out_dir: dir.clone(), plots: true }).map_err(to_cli)?;
+                run_scenario(&loaded, &RunOptions::new(dir.clone(), true)).map_err(to_cli)?;
             Ok((summary, dir))
         })
         .collect()

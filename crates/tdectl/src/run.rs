@@ -2,7 +2,9 @@
 
 use crate::CliError;
 use std::path::{Path, PathBuf};
-use tdectl_experiments::{load_scenario, run_scenario, ExperimentError, RunOptions, Summary};
+use tdectl_experiments::{
+    load_scenario, run_scenario, ExperimentError, QpDump, RunOptions, StepRange, Summary,
+};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -20,6 +22,13 @@ pub struct Args {
     /// Skip the PNG plots.
     #[arg(long)]
     no_plots: bool,
+    /// Write the QPs the controller solves to FILE, one JSON object per line (format in
+    /// docs/scenarios.md, "QP dump").
+    #[arg(long, value_name = "FILE")]
+    dump_qp: Option<PathBuf>,
+    /// Steps to dump: A..B (B exclusive), A.. or ..B (default: all).
+    #[arg(long, value_name = "A..B", requires = "dump_qp")]
+    dump_steps: Option<String>,
 }
 
 pub fn to_cli(e: ExperimentError) -> CliError {
@@ -77,8 +86,13 @@ pub fn describe(summary: &Summary, out: &Path) -> String {
 pub fn run(args: &Args) -> Result<(), CliError> {
     let loaded = load_scenario(&args.scenario, &args.set).map_err(to_cli)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&loaded.name));
-    let summary =
-        run_scenario(&loaded, &RunOptions { out_dir: out.clone(), plots: !args.no_plots }).map_err(to_cli)?;
+    let steps = match &args.dump_steps {
+        Some(text) => StepRange::parse(text).map_err(to_cli)?,
+        None => StepRange::ALL,
+    };
+    let dump_qp = args.dump_qp.clone().map(|path| QpDump { path, steps });
+    let opts = RunOptions { out_dir: out.clone(), plots: !args.no_plots, dump_qp };
+    let summary = run_scenario(&loaded, &opts).map_err(to_cli)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary).expect("summary serializes"));
     } else {

@@ -102,7 +102,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         runs.par_iter()
             .map(|(loaded, combo)| {
                 let dir = args.out.join(run_dir_name(&loaded.name, combo));
-                let r = run_scenario(loaded, &RunOptions { out_dir: dir.clone(), plots: !args.no_plots });
+                let r = run_scenario(loaded, &RunOptions::new(dir.clone(), !args.no_plots));
                 bar.inc(1);
                 bar.set_message(loaded.name.clone());
                 match r {

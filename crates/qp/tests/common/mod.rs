@@ -1,8 +1,6 @@
 //! Shared test support: random problems, the Clarabel reference and a KKT checker.
 #![allow(dead_code)]
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -105,64 +103,18 @@ pub fn random_feasible(rng: &mut ChaCha8Rng, n: usize, me: usize, mg: usize, nb:
 
 /// Clarabel's solution, or None if it does not report Solved.
 pub fn clarabel(qp: &Qp) -> Option<DVector<f64>> {
-    let n = qp.h.nrows();
-    let mut rows_eq: Vec<(Vec<f64>, f64)> = Vec::new();
-    let mut rows_in: Vec<(Vec<f64>, f64)> = Vec::new();
-    for i in 0..qp.a_eq.nrows() {
-        rows_eq.push((qp.a_eq.row(i).iter().copied().collect(), qp.b_eq[i]));
-    }
-    for i in 0..qp.c.nrows() {
-        let r: Vec<f64> = qp.c.row(i).iter().copied().collect();
-        if qp.l[i] == qp.u[i] {
-            rows_eq.push((r, qp.u[i]));
-            continue;
-        }
-        if qp.u[i].is_finite() {
-            rows_in.push((r.clone(), qp.u[i]));
-        }
-        if qp.l[i].is_finite() {
-            rows_in.push((r.iter().map(|v| -v).collect(), -qp.l[i]));
-        }
-    }
-    let (ne, ni) = (rows_eq.len(), rows_in.len());
-    let mut a = DMatrix::zeros(ne + ni, n);
-    let mut b = vec![0.0; ne + ni];
-    for (k, (r, bk)) in rows_eq.iter().chain(rows_in.iter()).enumerate() {
-        for j in 0..n {
-            a[(k, j)] = r[j];
-        }
-        b[k] = *bk;
-    }
-    let p_upper: Vec<Vec<f64>> =
-        (0..n).map(|i| (0..n).map(|j| if j >= i { qp.h[(i, j)] } else { 0.0 }).collect()).collect();
-    let a_rows: Vec<Vec<f64>> = (0..ne + ni).map(|i| a.row(i).iter().copied().collect()).collect();
-    let p = CscMatrix::from(&p_upper);
-    let am = if ne + ni > 0 { CscMatrix::from(&a_rows) } else { CscMatrix::zeros((0, n)) };
-    let mut cones = Vec::new();
-    if ne > 0 {
-        cones.push(SupportedConeT::ZeroConeT(ne));
-    }
-    if ni > 0 {
-        cones.push(SupportedConeT::NonnegativeConeT(ni));
-    }
-    let settings = DefaultSettings {
-        verbose: false,
-        tol_gap_abs: 1e-11,
-        tol_gap_rel: 1e-11,
-        tol_feas: 1e-11,
-        tol_ktratio: 1e-9,
-        max_iter: 400,
-        ..DefaultSettings::default()
-    };
-    let q: Vec<f64> = qp.f.iter().copied().collect();
-    let mut solver = DefaultSolver::new(&p, &q, &am, &b, &cones, settings).ok()?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {
-            Some(DVector::from_vec(solver.solution.x.clone()))
-        }
-        _ => None,
-    }
+    let none = DVector::zeros(0);
+    tdectl_testkit::clarabel_solve(tdectl_testkit::QpRef {
+        h: &qp.h,
+        f: &qp.f,
+        a_eq: &qp.a_eq,
+        b_eq: &qp.b_eq,
+        c: &qp.c,
+        l: &qp.l,
+        u: &qp.u,
+        lb: &none,
+        ub: &none,
+    })
 }
 
 /// KKT residuals of the solver's answer: (stationarity, primal, dual, complementarity), each
