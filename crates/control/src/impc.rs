@@ -522,7 +522,11 @@ impl Impc {
         }
         for (i, &v) in cfg.velocity_limit.iter().enumerate() {
             if v.is_nan() || v <= 0.0 {
-                return Err(parameter(&format!("velocity_limit[{i}]"), v.to_string(), "must be > 0 (+∞ for none)"));
+                return Err(parameter(
+                    &format!("velocity_limit[{i}]"),
+                    v.to_string(),
+                    "must be > 0 (+∞ for none)",
+                ));
             }
         }
         check_scalar("soft.penalty", cfg.soft.penalty)?;
