@@ -23,7 +23,10 @@ fn scenario_1_impc_has_a_far_lower_cost_than_tdc_and_tsmc() {
     let tdc = run("scenarios/ch3/s1-tdc.toml", &[]);
     let tsmc = run("scenarios/ch3/s1-tsmc.toml", &[]);
     let (ci, ct, cs) = (impc.cost.joint.unwrap(), tdc.cost.joint.unwrap(), tsmc.cost.joint.unwrap());
-    eprintln!("cost (3.63): impc {ci:.3}, tdc {ct:.3}, tsmc {cs:.3}; rms impc {:?} tdc {:?}", impc.rms, tdc.rms);
+    eprintln!(
+        "cost (3.63): impc {ci:.3}, tdc {ct:.3}, tsmc {cs:.3}; rms impc {:?} tdc {:?}",
+        impc.rms, tdc.rms
+    );
     // Table 3.2 / Sec. 3.4.2: 3.37 against 16.25 and 16.12; the torque increments dominate.
     assert!(ci < 0.2 * ct && ci < 0.2 * cs);
     assert!(impc.cost.joint_input.unwrap() < 0.1 * tdc.cost.joint_input.unwrap());

@@ -129,8 +129,7 @@ fn example_runs(out: &Path) -> Result<Vec<(Summary, PathBuf)>, CliError> {
             let scenario = parse_scenario(text, &[], &format!("scenarios/{name}.toml")).map_err(to_cli)?;
             let loaded = LoadedScenario { scenario, name: name.to_string(), base_dir: PathBuf::from(".") };
             let dir = out.join(name);
-            let summary =
-                run_scenario(&loaded, &RunOptions::new(dir.clone(), true)).map_err(to_cli)?;
+            let summary = run_scenario(&loaded, &RunOptions::new(dir.clone(), true)).map_err(to_cli)?;
             Ok((summary, dir))
         })
         .collect()
