@@ -1,5 +1,6 @@
 //! One `Controller::step` of each Chapter 2 controller on planar3 (the measurement varies a
-//! little each call, as in a loop). `cargo bench -p tdectl-control`; results in BENCHMARKS.md.
+//! little each call, as in a loop), and of IMPC for N = 8, 12, 15, 30, one QP per joint and one
+//! dense QP. `cargo bench -p tdectl-control`; results in BENCHMARKS.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -8,6 +9,7 @@ use tdectl_control::aismc::{Aismc, AismcConfig};
 use tdectl_control::asmc::{Asmc, AsmcConfig};
 use tdectl_control::computed_torque::{ComputedTorque, ComputedTorqueConfig};
 use tdectl_control::ibs::{Ibs, IbsConfig};
+use tdectl_control::impc::{Impc, ImpcConfig};
 use tdectl_control::{Controller, JointTarget, Measurement, ReferenceSample};
 use tdectl_model::robots;
 
@@ -49,9 +51,79 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
+/// The sinusoid q = [0.5, 0.2, 0.8]·sin(2πt/5) + [0, 0, 0.6] of Fig. 2.3 and its derivatives.
+fn sinusoid(t: f64) -> JointTarget {
+    let (amp, centre, w) = ([0.5, 0.2, 0.8], [0.0, 0.0, 0.6], 2.0 * std::f64::consts::PI / 5.0);
+    let mut target = JointTarget::zeros(3);
+    for j in 0..3 {
+        target.q[j] = centre[j] + amp[j] * (w * t).sin();
+        target.v[j] = amp[j] * w * (w * t).cos();
+        target.a[j] = -amp[j] * w * w * (w * t).sin();
+    }
+    target
+}
+
+/// One IMPC step along the sinusoid: 1000 precomputed (measurement, reference with an N-sample
+/// preview) pairs 1 ms apart, cycled, so the warm start sees a moving problem as in a loop.
+fn bench_impc(c: &mut Criterion) {
+    let dt = 1e-3;
+    let mut g = c.benchmark_group("impc_planar3");
+    for split in [true, false] {
+        for horizon in [8, 12, 15, 30] {
+            let cfg = ImpcConfig {
+                horizon,
+                split_joints: split,
+                ..ImpcConfig::dissertation(dt, vec![4.0; 3], vec![(-2.0, 2.0); 3], vec![2.0; 3])
+            };
+            let mut ctl = Impc::new(cfg).unwrap();
+            let cases: Vec<(Measurement, ReferenceSample)> = (0..1000)
+                .map(|k| {
+                    let t = k as f64 * dt;
+                    let now = sinusoid(t);
+                    // The arm lags the reference a little, as a tracking controller's would.
+                    let mut meas = Measurement::zeros(3);
+                    meas.time = t;
+                    let lag = sinusoid(t - 0.004);
+                    meas.q.copy_from(&lag.q);
+                    meas.v.copy_from(&lag.v);
+                    meas.a.copy_from(&lag.a);
+                    let mut reference = ReferenceSample::joint(t, now);
+                    reference.preview = (1..=horizon)
+                        .map(|i| ReferenceSample::joint(t + i as f64 * dt, sinusoid(t + i as f64 * dt)))
+                        .collect();
+                    (meas, reference)
+                })
+                .collect();
+            let name = format!("N={horizon}/{}", if split { "split" } else { "dense" });
+            let mut meas = Measurement::zeros(3);
+            let mut k = 0usize;
+            g.bench_function(&name, |b| {
+                b.iter(|| {
+                    let (m, reference) = &cases[k % cases.len()];
+                    if k > 0 && k % cases.len() == 0 {
+                        // The cycle jumps back to t = 0: start over as a new run would.
+                        ctl.reset();
+                        meas.tau_prev.fill(0.0);
+                    }
+                    k += 1;
+                    meas.time = m.time;
+                    meas.q.copy_from(&m.q);
+                    meas.v.copy_from(&m.v);
+                    meas.a.copy_from(&m.a);
+                    // u(k−1) is the last command, as the closed loop feeds it back.
+                    let tau = ctl.step(black_box(&meas), reference).unwrap();
+                    meas.tau_prev.copy_from(tau);
+                    black_box(tau[0]);
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = controllers;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(1));
-    targets = bench
+    targets = bench, bench_impc
 }
 criterion_main!(controllers);
