@@ -25,9 +25,36 @@ pub struct Args {
     /// Plot only from this time on, s.
     #[arg(long, default_value_t = 0.0)]
     from: f64,
+    /// Plot only up to this time, s (default: the end).
+    #[arg(long)]
+    to: Option<f64>,
+    /// A horizontal line in a column's panel, e.g. a limit: COLUMN=VALUE (repeatable).
+    #[arg(long = "hline", value_name = "COLUMN=VALUE")]
+    hlines: Vec<String>,
+}
+
+/// The --hline values per column.
+fn parse_hlines(args: &Args) -> Result<Vec<(usize, f64, String)>, CliError> {
+    let mut out = Vec::new();
+    for h in &args.hlines {
+        let bad = |why: &str| CliError::input(format!("--hline {h}: {why}"));
+        let (col, value) = h.split_once('=').ok_or_else(|| bad("expected COLUMN=VALUE"))?;
+        let j = args
+            .columns
+            .iter()
+            .position(|c| c == col.trim())
+            .ok_or_else(|| bad("the column is not one of --columns"))?;
+        let v: f64 = value.trim().parse().map_err(|_| bad("the value is not a number"))?;
+        if !v.is_finite() {
+            return Err(bad("the value is not finite"));
+        }
+        out.push((j, v, format!("{v}")));
+    }
+    Ok(out)
 }
 
 pub fn run(args: &Args) -> Result<(), CliError> {
+    let hlines = parse_hlines(args)?;
     if !args.labels.is_empty() && args.labels.len() != args.runs.len() {
         return Err(CliError::input(format!(
             "--label given {} times for {} runs",
@@ -67,31 +94,57 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         logs.push(log);
         names.push(label);
     }
-    // Runs may differ in length (a diverged run stops early): plot each on its own time base by
-    // padding with NaN to the longest (NaN is drawn as a gap).
+    // Runs may differ in length (a diverged run stops early) and in sampling period: plot all on
+    // the time base of the longest log, each sampled at the last of its own samples at or before
+    // that time (zero-order hold, as the controller held it), NaN (a gap) past its end.
     let longest = logs.iter().enumerate().max_by_key(|(_, l)| l.len()).map(|(i, _)| i).unwrap_or(0);
     let t_full = logs[longest].column("t").unwrap_or(&[]).to_vec();
     let start = t_full.iter().position(|t| *t >= args.from).unwrap_or(0);
-    let t = &t_full[start..];
+    let end = args.to.map_or(t_full.len(), |to| t_full.partition_point(|t| *t <= to));
+    if end <= start {
+        return Err(CliError::input(format!(
+            "--from {} --to {}: no samples in that window",
+            args.from,
+            args.to.unwrap_or(f64::NAN)
+        )));
+    }
+    let t = &t_full[start..end];
     let padded: Vec<Vec<Vec<f64>>> = logs
         .iter()
         .map(|l| {
+            let own_t = l.column("t").unwrap_or(&[]);
+            let period = if own_t.len() > 1 { own_t[1] - own_t[0] } else { 0.0 };
             args.columns
                 .iter()
                 .map(|c| {
                     let v = l.column(c).unwrap_or(&[]);
-                    (start..t_full.len()).map(|i| v.get(i).copied().unwrap_or(f64::NAN)).collect()
+                    t.iter()
+                        .map(|&tt| {
+                            let k = own_t.partition_point(|&x| x <= tt + 1e-9);
+                            let past_end = own_t.last().map_or(true, |&e| tt > e + period);
+                            if k == 0 || past_end {
+                                f64::NAN
+                            } else {
+                                v.get(k - 1).copied().unwrap_or(f64::NAN)
+                            }
+                        })
+                        .collect()
                 })
                 .collect()
         })
         .collect();
+    let lines: Vec<Vec<f64>> = hlines.iter().map(|(_, v, _)| vec![*v; t.len()]).collect();
     let panels: Vec<Panel> = args
         .columns
         .iter()
         .enumerate()
-        .map(|(j, c)| Panel {
-            y_label: c,
-            series: padded.iter().zip(&names).map(|(cols, n)| Series { name: n, values: &cols[j] }).collect(),
+        .map(|(j, c)| {
+            let mut series: Vec<Series> =
+                padded.iter().zip(&names).map(|(cols, n)| Series { name: n, values: &cols[j] }).collect();
+            for ((_, _, name), values) in hlines.iter().zip(&lines).filter(|((k, _, _), _)| *k == j) {
+                series.push(Series { name, values });
+            }
+            Panel { y_label: c, series }
         })
         .collect();
     plot_panels(&args.out, &args.title, t, &panels)

@@ -276,3 +276,88 @@ fn sweep_runs_the_product_in_parallel_into_one_table() {
     );
     assert!(!bad_out.exists(), "a sweep with a bad run starts nothing");
 }
+
+#[test]
+fn run_dumps_qps_and_compare_overlays_runs_of_different_periods() {
+    let dir = scratch("dump");
+    let scenario = root().join("scenarios/ch3/s3-impc.toml");
+    let s = scenario.to_str().unwrap();
+    let (a, b, dump) = (dir.join("a"), dir.join("b"), dir.join("qp.jsonl"));
+    let o = tdectl(&[
+        "run",
+        s,
+        "--out",
+        a.to_str().unwrap(),
+        "--no-plots",
+        "--set",
+        "duration=0.3",
+        "--dump-qp",
+        dump.to_str().unwrap(),
+        "--dump-steps",
+        "100..110",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&dump).unwrap();
+    let lines: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 30, "10 steps × 3 joint QPs");
+    assert!(lines[0]["H"].is_array() && lines[3].get("H").is_none(), "H once per QP name");
+    assert_eq!(lines[0]["step"], 100);
+    let o = tdectl(&[
+        "run",
+        s,
+        "--out",
+        b.to_str().unwrap(),
+        "--no-plots",
+        "--set",
+        "duration=0.3",
+        "--set",
+        "sample_time=0.005",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let png = dir.join("cmp.png");
+    let (a, b, p) = (a.to_str().unwrap(), b.to_str().unwrap(), png.to_str().unwrap());
+    let o = tdectl(&[
+        "compare",
+        a,
+        b,
+        "--columns",
+        "q2,e2",
+        "--hline",
+        "q2=1.1",
+        "--from",
+        "0.1",
+        "--to",
+        "0.25",
+        "--out",
+        p,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(png.is_file());
+    assert_bad_input(&["compare", a, "--columns", "q2", "--hline", "q9=1", "--out", p], &["--hline q9=1"]);
+    assert_bad_input(&["compare", a, "--columns", "q2", "--hline", "q2=x", "--out", p], &["--hline q2=x"]);
+    assert_bad_input(
+        &["compare", a, "--columns", "q2", "--from", "0.2", "--to", "0.1", "--out", p],
+        &["--to"],
+    );
+    let d = dump.to_str().unwrap();
+    assert_bad_input(
+        &["run", s, "--out", a, "--dump-qp", d, "--dump-steps", "9..3"],
+        &["--dump-steps", "9..3"],
+    );
+    let pd = root().join("scenarios/planar3-pd-setpoint.toml");
+    let never = dir.join("never.jsonl");
+    assert_bad_input(
+        &[
+            "run",
+            pd.to_str().unwrap(),
+            "--out",
+            a,
+            "--set",
+            "duration=0.1",
+            "--dump-qp",
+            never.to_str().unwrap(),
+        ],
+        &["solved no QP"],
+    );
+    assert!(!never.exists());
+}
