@@ -99,8 +99,8 @@ pub struct ImpcConfig {
     pub qp: QpSettings,
     /// Solve one QP per joint instead of one for all (default true). With diagonal ḡ, Q and R
     /// (all the dissertation uses) (3.10) separates by joint exactly — no term or constraint
-    /// couples two joints — so both give the same torques; per joint is about 3× cheaper for
-    /// three joints. `false` solves the single dense QP of Sec. 3.4.1.
+    /// couples two joints — so both give the same torques; per joint is 1.2–1.3× faster for
+    /// three joints (BENCHMARKS.md). `false` solves the single dense QP of Sec. 3.4.1.
     pub split_joints: bool,
 }
 

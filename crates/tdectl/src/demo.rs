@@ -1,6 +1,6 @@
 //! `tdectl demo`: what the project can show before the reproduction lands — the built-in robots,
-//! the TDE stability margin ρ(I − M⁻¹M̄) of the dissertation's M̄ over each workspace, and the
-//! speed of the dynamics.
+//! the TDE stability margin ρ(I − M⁻¹M̄) of the dissertation's M̄ over each workspace, the speed
+//! of the dynamics, and Tables 2.1 and 3.2 (with Scenarios 2–5) beside the dissertation's.
 
 use crate::run::{describe, to_cli};
 use crate::CliError;
@@ -31,7 +31,7 @@ pub struct Args {
     /// Skip the example closed-loop runs and the Chapter 2 table.
     #[arg(long)]
     no_runs: bool,
-    /// Skip the Chapter 2 table (16 runs of 30 s).
+    /// Skip the Chapter 2 and 3 tables (23 runs of 30 s).
     #[arg(long)]
     no_table: bool,
 }
@@ -75,6 +75,80 @@ const TABLE_2_1_DISSERTATION: [[[f64; 4]; 4]; 3] = [
 ];
 
 const PAYLOADS_G: [u32; 4] = [0, 200, 500, 1000];
+
+/// Chapter 3's scenarios (compiled in): Scenario 1 for the three controllers, 2–5 for IMPC.
+const CHAPTER_3: [(&str, &str); 7] = [
+    ("s1-tdc", include_str!("../../../scenarios/ch3/s1-tdc.toml")),
+    ("s1-tsmc", include_str!("../../../scenarios/ch3/s1-tsmc.toml")),
+    ("s1-impc", include_str!("../../../scenarios/ch3/s1-impc.toml")),
+    ("s2-impc", include_str!("../../../scenarios/ch3/s2-impc.toml")),
+    ("s3-impc", include_str!("../../../scenarios/ch3/s3-impc.toml")),
+    ("s4-impc", include_str!("../../../scenarios/ch3/s4-impc.toml")),
+    ("s5-impc", include_str!("../../../scenarios/ch3/s5-impc.toml")),
+];
+
+/// Table 3.2 (10⁻² deg) [joint][TDC, TSMC, IMPC] and the costs (3.63) of Sec. 3.4.2.
+const TABLE_3_2_DISSERTATION: [[f64; 3]; 3] = [[2.38, 1.36, 1.17], [1.50, 1.16, 0.68], [8.56, 3.05, 3.93]];
+const COST_3_63_DISSERTATION: [f64; 3] = [16.2475, 16.1185, 3.3716];
+
+/// Chapter 3's runs, in `CHAPTER_3` order.
+fn chapter_3(out: &Path) -> Result<Vec<Summary>, CliError> {
+    let results: Vec<Result<Summary, CliError>> = CHAPTER_3
+        .par_iter()
+        .map(|(name, text)| {
+            let scenario =
+                parse_scenario(text, &[], &format!("scenarios/ch3/{name}.toml")).map_err(to_cli)?;
+            let run_name = format!("ch3-{name}");
+            let loaded = LoadedScenario { scenario, name: run_name.clone(), base_dir: PathBuf::from(".") };
+            run_scenario(&loaded, &RunOptions::new(out.join(run_name), false)).map_err(to_cli)
+        })
+        .collect();
+    let runs = results.into_iter().collect::<Result<Vec<_>, _>>()?;
+    if let Some(s) = runs.iter().find(|s| s.status != "ok") {
+        return Err(CliError { code: 1, message: format!("{}: {}", s.scenario, s.status) });
+    }
+    Ok(runs)
+}
+
+fn print_chapter_3(runs: &[Summary]) {
+    println!(
+        "== Table 3.2 in simulation: Scenario 1, RMS tracking error (10⁻² deg), simulation (dissertation)"
+    );
+    println!("   {:>8} {:>18} {:>18} {:>18}", "", "TDC", "TSMC", "IMPC");
+    for j in 0..3 {
+        let cells: Vec<String> = (0..3)
+            .map(|c| {
+                format!(
+                    "{:>7.2} ({:>7.2})",
+                    runs[c].rms[j].to_degrees() * 100.0,
+                    TABLE_3_2_DISSERTATION[j][c]
+                )
+            })
+            .collect();
+        println!("   joint {}  {}", j + 1, cells.join("  "));
+    }
+    let costs: Vec<String> = (0..3)
+        .map(|c| {
+            format!("{:>7.3} ({:>7.3})", runs[c].cost.joint.unwrap_or(f64::NAN), COST_3_63_DISSERTATION[c])
+        })
+        .collect();
+    println!("   cost (3.63) {}", costs.join("  "));
+    println!("== Scenarios 1–5 (Table 3.1 limits), IMPC: RMS (10⁻² deg) and the largest limit excess");
+    for s in &runs[2..] {
+        let v = &s.violations;
+        let rms: Vec<String> = s.rms.iter().map(|e| format!("{:>7.2}", e.to_degrees() * 100.0)).collect();
+        println!(
+            "   {:<13} RMS {}   excess q {:.1e} rad, q̇ {:.1e} rad/s, τ {:.1e} N·m   step p50 {:.1} µs",
+            s.scenario,
+            rms.join(" "),
+            v.position.max_excess,
+            v.velocity.max_excess,
+            v.torque.max_excess,
+            s.step_time_us.p50
+        );
+    }
+    println!("   (docs/results-ch3.md explains every difference)\n");
+}
 
 /// Table 2.1 in simulation: RMS in 10⁻² deg, [joint][controller][payload].
 fn table_2_1(out: &Path) -> Result<[[[f64; 4]; 4]; 3], CliError> {
@@ -249,20 +323,29 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let reports = robots::BUILTIN.iter().map(|r| robot_report(r, args)).collect::<Result<Vec<_>, _>>()?;
     let runs = if args.no_runs { Vec::new() } else { example_runs(&args.out)? };
     let table = if args.no_runs || args.no_table { None } else { Some(table_2_1(&args.out.join("ch2"))?) };
+    let ch3 = if args.no_runs || args.no_table { None } else { Some(chapter_3(&args.out.join("ch3"))?) };
     if args.json {
         let runs: Vec<Value> = runs
             .iter()
             .map(|(s, d)| json!({"dir": d, "summary": serde_json::to_value(s).expect("summary")}))
             .collect();
+        let ch3: Vec<Value> =
+            ch3.iter().flatten().map(|s| serde_json::to_value(s).expect("summary")).collect();
         println!(
             "{}",
-            serde_json::to_string_pretty(&json!({ "robots": reports, "runs": runs })).expect("finite")
+            serde_json::to_string_pretty(&json!({
+                "robots": reports,
+                "runs": runs,
+                "table_2_1_rms_1e-2_deg": table,
+                "chapter_3": ch3,
+            }))
+            .expect("finite")
         );
         return Ok(());
     }
-    println!("tdectl demo — the reproduction of the dissertation (`tdectl reproduce`) is not built yet;");
-    println!("this shows the robot models it will run on and closed-loop runs of the simulator with a");
-    println!("PD test controller (the dissertation's controllers are not built yet either).\n");
+    println!("tdectl demo — until `tdectl reproduce` exists: the robot models, example runs of the");
+    println!("simulator with a PD test controller, and Chapters 2 and 3 (Table 2.1, Table 3.2, Scenarios");
+    println!("1–5) reproduced in simulation beside the dissertation's numbers.\n");
     for r in &reports {
         println!(
             "== {} ({} DoF, tool frame '{}', moving mass {:.2} kg)",
@@ -321,6 +404,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if let Some(t) = &table {
         println!();
         print_table_2_1(t);
+    }
+    if let Some(c) = &ch3 {
+        print_chapter_3(c);
     }
     Ok(())
 }
