@@ -115,15 +115,9 @@ fn print_chapter_3(runs: &[Summary]) {
         "== Table 3.2 in simulation: Scenario 1, RMS tracking error (10⁻² deg), simulation (dissertation)"
     );
     println!("   {:>8} {:>18} {:>18} {:>18}", "", "TDC", "TSMC", "IMPC");
-    for j in 0..3 {
+    for (j, row) in TABLE_3_2_DISSERTATION.iter().enumerate() {
         let cells: Vec<String> = (0..3)
-            .map(|c| {
-                format!(
-                    "{:>7.2} ({:>7.2})",
-                    runs[c].rms[j].to_degrees() * 100.0,
-                    TABLE_3_2_DISSERTATION[j][c]
-                )
-            })
+            .map(|c| format!("{:>7.2} ({:>7.2})", runs[c].rms[j].to_degrees() * 100.0, row[c]))
             .collect();
         println!("   joint {}  {}", j + 1, cells.join("  "));
     }
