@@ -1,20 +1,13 @@
 //! `tdectl bench`: JSON fields, QP iterations for IMPC and none for PD, bad input exits with 2
 //! and a message naming the field and value, nothing written.
 
+mod common;
+use common::{assert_bad_input, root, tdectl};
 use serde_json::Value;
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use std::process::Command;
 
 fn scenario(rel: &str) -> String {
     root().join(rel).to_str().unwrap().to_string()
-}
-
-fn tdectl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tdectl")).args(args).output().expect("run tdectl")
 }
 
 fn bench_json(args: &[&str]) -> Value {
@@ -25,17 +18,6 @@ fn bench_json(args: &[&str]) -> Value {
 
 fn f(v: &Value, key: &str) -> f64 {
     v[key].as_f64().unwrap_or_else(|| panic!("{key} not a number in {v}"))
-}
-
-fn assert_bad_input(args: &[&str], must_mention: &[&str]) {
-    let out = tdectl(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "args {args:?}: stderr {err}");
-    assert!(out.stdout.is_empty(), "args {args:?}: wrote to stdout");
-    assert!(!err.contains("panicked"), "args {args:?}: {err}");
-    for m in must_mention {
-        assert!(err.contains(m), "args {args:?}: '{m}' not in: {err}");
-    }
 }
 
 #[test]

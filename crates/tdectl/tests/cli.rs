@@ -1,17 +1,10 @@
 //! The `tdectl` binary: `inspect` agrees with the Pinocchio fixtures; bad input exits with 2 and
 //! a message naming the field and value, with nothing on stdout.
 
+mod common;
+use common::{assert_bad_input, root, tdectl};
 use serde_json::Value;
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn tdectl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tdectl")).args(args).output().expect("run tdectl")
-}
 
 fn tmp_file(name: &str, text: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tdectl-cli-{}", std::process::id()));
@@ -76,17 +69,6 @@ fn inspect_urdf_path_with_branches_matches_pinocchio() {
 #[test]
 fn inspect_with_payload_matches_pinocchio() {
     inspect_matches_fixture("planar3_payload.json", "planar3", Some("1.0"));
-}
-
-fn assert_bad_input(args: &[&str], must_mention: &[&str]) {
-    let out = tdectl(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "args {args:?}: stderr {err}");
-    assert!(out.stdout.is_empty(), "args {args:?}: wrote to stdout");
-    assert!(!err.contains("panicked"), "args {args:?}: {err}");
-    for m in must_mention {
-        assert!(err.contains(m), "args {args:?}: '{m}' not in: {err}");
-    }
 }
 
 #[test]
