@@ -17,14 +17,16 @@
 //! # The QP actually solved
 //!
 //! The decision variables are the absolute torques U = (u_{k|k}, …, u_{k+N−1|k}), time-major
-//! (`x[i·n + j]` is joint j at step i), with Δu_{k+i|k} = U_i − U_{i−1} and U_{−1} the torque
-//! applied in the last period. The problem is the dissertation's (3.9)–(3.10) rewritten, not a
+//! (`x[i·m + b]` is the QP's b-th joint at step i), with Δu_{k+i|k} = U_i − U_{i−1} and U_{−1}
+//! the torque applied in the last period. The problem is the dissertation's (3.9)–(3.10) rewritten, not a
 //! different one; the change of variables makes (3.9c) simple bounds, which the solver handles
 //! more cheaply than rows, and keeps them exact. Q, R and ḡ are diagonal, so the prediction is
 //! condensed per joint at construction: H (constant), the rows C of the state constraints
 //! (constant), and the maps that give f and the row bounds from the measured state, the last
 //! torque and the reference. A step only forms f, l and u (O(N²n) flops) and warm-starts the
-//! dual active-set solver from the previous active set.
+//! dual active-set solver from the previous active set. Nothing couples two joints, so by default
+//! each joint gets its own N-variable QP ([`ImpcConfig::split_joints`]); the single nN-variable
+//! QP of Sec. 3.4.1 gives the same torques.
 //!
 //! The objective ½xᵀHx + fᵀx equals J_N of (3.9a) up to a constant. The state at i = 0 is
 //! measured, and q(k+1) = q(k) + T_s q̇(k) does not depend on the decision, so the constrained
@@ -40,7 +42,7 @@
 //! ρ·sⱼ + ½w·sⱼ² ([`SoftConstraints`]). For ρ above the multipliers of the hard problem the soft
 //! problem has the hard solution whenever the hard one is feasible, so softening changes nothing
 //! else. Torque limits are never softened. If a solve fails otherwise (iteration cap), the next
-//! input of the last solved plan is applied, clamped; [`Impc::diagnostics`] report which of the
+//! input of the last solved plan is applied, clamped; the diagnostics report which of the
 //! three happened (`qp_mode` 0, 1, 2).
 //!
 //! # Reference preview

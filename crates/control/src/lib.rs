@@ -1,9 +1,11 @@
 //! `tdectl-control`: the [`Controller`] trait, what a controller sees ([`Measurement`],
 //! [`ReferenceSample`]) and the controllers.
 //!
-//! Done: the interface and a joint-space [`pd::Pd`] controller (a test fixture for the simulator).
-//! To come: TDE, IBS/TDC, AISMC and baselines (issue 4), IMPC (issue 6), HIMPC and task-space
-//! baselines (issue 7).
+//! Done: the interface (with a reference preview for predictive controllers and
+//! [`QpSnapshot`]s of the QPs a step solved), TDE ([`tde`]), IBS/TDC ([`ibs`]), AISMC
+//! ([`aismc`]), ASMC/TSMC ([`asmc`]), ABS ([`abs`]), computed torque, PD, CARE/DARE
+//! ([`riccati`]) and IMPC ([`impc`], Ch. 3). To come: HIMPC and the task-space baselines
+//! (issue 7).
 
 #![warn(missing_docs)]
 
