@@ -13,7 +13,7 @@
 //! (the integrand of the previous period), the adaptive law (2.30) by forward Euler with rᵢ kept
 //! ≥ 0 (the continuous law keeps it there).
 //!
-//! [`Barrier::Obeng`] swaps (2.27)/(2.29)/(2.30) for the PSDBF of reference [88] used directly as
+//! [`Barrier::Obeng`] swaps (2.27)/(2.29)/(2.30) for the PSDBF of reference \[88\] used directly as
 //! the gain, ρᵢ = |sᵢ|/(ϖ − |sᵢ|), no adaptive part — negative beyond ϖ (Remark 5), the case the
 //! barrier study of Sec. 2.4.2 shows to be unstable.
 
@@ -29,7 +29,7 @@ use nalgebra::{DMatrix, DVector};
 pub enum Barrier {
     /// The dissertation's PSDBF (2.27) with the saturation of (2.29) and the adaptive law (2.30).
     Proposed,
-    /// The PSDBF of reference [88] as the gain itself: ρ = |s|/(ϖ − |s|), no adaptation.
+    /// The PSDBF of reference \[88\] as the gain itself: ρ = |s|/(ϖ − |s|), no adaptation.
     Obeng,
 }
 
