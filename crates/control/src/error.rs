@@ -21,6 +21,16 @@ pub enum ControlError {
         /// What is wrong.
         reason: String,
     },
+    /// A matrix the control law must invert is singular (a kinematic or algorithmic singularity
+    /// of a null-space or Cartesian-force based controller): the controller stops rather than
+    /// command huge or non-finite torques.
+    #[error("{matrix} singular at t = {time:.3} s")]
+    Singular {
+        /// Which matrix, e.g. `Λ₂|p = (J₂|p M̂⁻¹ J₂|pᵀ)⁻¹`.
+        matrix: String,
+        /// Measurement time, s.
+        time: f64,
+    },
     /// The robot model rejected an input.
     #[error(transparent)]
     Model(#[from] tdectl_model::ModelError),

@@ -20,6 +20,7 @@ pub mod impc;
 mod interface;
 pub mod pd;
 pub mod riccati;
+pub mod task;
 pub mod tde;
 
 pub use error::{ControlError, ControlResult};

@@ -225,6 +225,10 @@ pub struct Solver {
     mc: usize,
     /// Cholesky factor L of H (lower).
     l: DMatrix<f64>,
+    /// [Aₑ; C] as given (kept to refactor after [`Solver::update_hessian`]).
+    rows: DMatrix<f64>,
+    /// Set when [`Solver::update_hessian`] was given an H it cannot factor.
+    broken: Option<InputError>,
     /// Rows of M = [Aₑ; C; I]L⁻ᵀ, stored transposed (column k = row k of M), n × (me + mc + n).
     /// Constraint me + mc + i is the simple bound of x_i; its column L⁻¹eᵢ is zero above row i.
     mt: DMatrix<f64>,
@@ -377,35 +381,7 @@ impl Solver {
                 return Err(InputError::InvalidSetting { field });
             }
         }
-        check_finite("h", h)?;
-        let hmax = h.amax();
-        for i in 0..n {
-            for j in 0..i {
-                if !((h[(i, j)] - h[(j, i)]).abs() <= 1e-10 * hmax) {
-                    return Err(InputError::NotSymmetric { row: i, col: j });
-                }
-            }
-        }
-        // Cholesky by hand, to name the failing pivot and reject near-singular H.
-        let mut l = DMatrix::<f64>::zeros(n, n);
-        for j in 0..n {
-            let mut d = h[(j, j)];
-            for k in 0..j {
-                d -= l[(j, k)] * l[(j, k)];
-            }
-            if !(d > 1e-14 * hmax.max(f64::MIN_POSITIVE)) {
-                return Err(InputError::NotPositiveDefinite { row: j });
-            }
-            let d = d.sqrt();
-            l[(j, j)] = d;
-            for i in j + 1..n {
-                let mut s = 0.5 * (h[(i, j)] + h[(j, i)]);
-                for k in 0..j {
-                    s -= l[(i, k)] * l[(j, k)];
-                }
-                l[(i, j)] = s / d;
-            }
-        }
+        let l = DMatrix::<f64>::zeros(n, n);
         let me = a_eq.nrows();
         let mc = c.nrows();
         let mtot = me + mc;
@@ -417,6 +393,8 @@ impl Solver {
             me,
             mc,
             l,
+            rows: DMatrix::zeros(mtot, n),
+            broken: None,
             mt: DMatrix::zeros(n, mall),
             bounds_on: false,
             row_norm2: vec![0.0; mall],
@@ -450,21 +428,71 @@ impl Solver {
             iterations: 0,
             violation: 0.0,
         };
+        s.factor_hessian(h)?;
+        s.update_constraints(a_eq, c)?;
+        Ok(s)
+    }
+
+    /// Replaces H (same size, symmetric positive definite) and refactorizes; keeps Aₑ and C (their
+    /// rows of M are recomputed) and the warm-start active set. For problems whose Hessian moves
+    /// with the state (task-space MPC: it depends on the Jacobians). O(n³ + (mₑ + m)n²), no
+    /// allocation.
+    pub fn update_hessian(&mut self, h: &DMatrix<f64>) -> Result<(), InputError> {
+        check_dims("h", h.shape(), self.n, self.n)?;
+        let result = self.factor_hessian(h).and_then(|()| self.load_rows());
+        // A failed factorization leaves no usable L: every solve reports it until a good H comes.
+        self.broken = result.err();
+        result
+    }
+
+    /// Cholesky factor of H into `l` and the simple-bound columns L⁻¹eᵢ of `mt`.
+    fn factor_hessian(&mut self, h: &DMatrix<f64>) -> Result<(), InputError> {
+        let n = self.n;
+        check_finite("h", h)?;
+        let hmax = h.amax();
+        for i in 0..n {
+            for j in 0..i {
+                if !((h[(i, j)] - h[(j, i)]).abs() <= 1e-10 * hmax) {
+                    return Err(InputError::NotSymmetric { row: i, col: j });
+                }
+            }
+        }
+        // Cholesky by hand, to name the failing pivot and reject near-singular H.
+        let l = &mut self.l;
+        l.fill(0.0);
+        for j in 0..n {
+            let mut d = h[(j, j)];
+            for k in 0..j {
+                d -= l[(j, k)] * l[(j, k)];
+            }
+            if !(d > 1e-14 * hmax.max(f64::MIN_POSITIVE)) {
+                return Err(InputError::NotPositiveDefinite { row: j });
+            }
+            let d = d.sqrt();
+            l[(j, j)] = d;
+            for i in j + 1..n {
+                let mut s = 0.5 * (h[(i, j)] + h[(j, i)]);
+                for k in 0..j {
+                    s -= l[(i, k)] * l[(j, k)];
+                }
+                l[(i, j)] = s / d;
+            }
+        }
+        let mtot = self.me + self.mc;
         // Bound columns L⁻¹eᵢ (forward substitution from row i), once.
         for i in 0..n {
             let k = mtot + i;
-            s.mt[(i, k)] = 1.0 / s.l[(i, i)];
+            self.mt[(i, k)] = 1.0 / self.l[(i, i)];
             for r in i + 1..n {
                 let mut t = 0.0;
                 for j in i..r {
-                    t -= s.l[(r, j)] * s.mt[(j, k)];
+                    t -= self.l[(r, j)] * self.mt[(j, k)];
                 }
-                s.mt[(r, k)] = t / s.l[(r, r)];
+                self.mt[(r, k)] = t / self.l[(r, r)];
             }
-            s.row_norm2[k] = s.mt.column(k).rows(i, n - i).norm_squared();
+            self.row_norm2[k] = self.mt.column(k).rows(i, n - i).norm_squared();
         }
-        s.update_constraints(a_eq, c)?;
-        Ok(s)
+        Ok(())
     }
 
     /// Replaces Aₑ and C (same shapes as at [`Solver::new`]); keeps the warm-start active set.
@@ -473,10 +501,16 @@ impl Solver {
         check_dims("c", c.shape(), self.mc, self.n)?;
         check_finite("a_eq", a_eq)?;
         check_finite("c", c)?;
-        // Column k of mt = L⁻¹ (row k)ᵀ.
+        self.rows.view_mut((0, 0), (self.me, self.n)).copy_from(a_eq);
+        self.rows.view_mut((self.me, 0), (self.mc, self.n)).copy_from(c);
+        self.load_rows()
+    }
+
+    /// Columns of mt = L⁻¹ (row k)ᵀ for the rows of Aₑ and C.
+    fn load_rows(&mut self) -> Result<(), InputError> {
         for k in 0..self.me + self.mc {
             for j in 0..self.n {
-                self.mt[(j, k)] = if k < self.me { a_eq[(k, j)] } else { c[(k - self.me, j)] };
+                self.mt[(j, k)] = self.rows[(k, j)];
             }
         }
         for k in 0..self.me + self.mc {
@@ -539,6 +573,9 @@ impl Solver {
         bounds: Option<(&DVector<f64>, &DVector<f64>)>,
     ) -> Status {
         self.iterations = 0;
+        if let Some(e) = self.broken {
+            return Status::InvalidInput(e);
+        }
         if let Err(e) = self.load(f, b_eq, l, u, bounds) {
             return Status::InvalidInput(e);
         }

@@ -1,0 +1,408 @@
+//! Tasks and task hierarchies (Sec. 4.2, (4.1)–(4.3)): what the task-space controllers (HIMPC,
+//! HIQP, OSF, TDEOSF, HQP) track.
+//!
+//! A task maps q to coordinates xᵢ = fᵢ(q) with Jacobian Jᵢ = ∂fᵢ/∂q (4.1)–(4.2), from the
+//! model's kinematics (exact, Assumption 3), and has target dynamics (4.3)
+//! ẍ̃ + K_V ẋ̃ + K_P x̃ = 0 with diagonal gains. Kinds:
+//! - **position** of a frame's origin along chosen world axes (rows of the linear Jacobian);
+//! - **orientation** of a frame: the error x̃ = log(R R_dᵀ) (world-frame rotation vector, zero at
+//!   the target), its rate ω − ω_d with ω = J_ω q̇ (the angular rows of the frame Jacobian). Its
+//!   time derivative is ω − ω_d only to first order in x̃, which is what (4.3) needs near the
+//!   target;
+//! - **joint** positions of chosen joints (rows of the identity).
+//!
+//! A hierarchy is a list of tasks with levels 1 … r (1 = highest), every level with at least one
+//! task. Rows are stacked in task order, tasks sorted by level. [`Tasks::evaluate`] fills a
+//! preallocated [`TaskState`] without allocating.
+
+use crate::error::{ControlError, ControlResult};
+use crate::interface::{ReferenceSample, TaskKind, TaskTarget};
+use nalgebra::{DMatrix, DVector};
+use std::ops::Range;
+use tdectl_model::spatial::{rotation_exp, rotation_log, Vec3};
+use tdectl_model::{frame_jacobian, frame_jdot_qdot, frame_placement, Data, FrameId, Model};
+
+/// One task as configured: what it tracks, its level, its gains (4.3).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskSpec {
+    /// Name, matching the reference's task of the same position.
+    pub name: String,
+    /// What the coordinates are.
+    pub kind: TaskKind,
+    /// Priority level, 1 = highest.
+    pub level: usize,
+    /// K_P (stiffness), the same on every coordinate of the task, > 0.
+    pub stiffness: f64,
+    /// K_V (damping), > 0.
+    pub damping: f64,
+}
+
+#[derive(Clone, Debug)]
+enum Resolved {
+    Position { frame: FrameId, axes: Vec<usize> },
+    Orientation { frame: FrameId },
+    Joint { joints: Vec<usize> },
+}
+
+#[derive(Clone, Debug)]
+struct Task {
+    name: String,
+    kind: Resolved,
+    rows: Range<usize>,
+}
+
+/// A checked task hierarchy on one robot model (immutable).
+#[derive(Clone, Debug)]
+pub struct Tasks {
+    model: Model,
+    tasks: Vec<Task>,
+    /// Row range of each level in the stacked task vector.
+    levels: Vec<Range<usize>>,
+    stiffness: DVector<f64>,
+    damping: DVector<f64>,
+}
+
+/// Everything a controller needs of the tasks at one instant, stacked over all rows
+/// (preallocated by [`Tasks::state`]).
+#[derive(Clone, Debug)]
+pub struct TaskState {
+    /// J (rows × n).
+    pub jacobian: DMatrix<f64>,
+    /// J̇q̇ (rows).
+    pub jdot_qdot: DVector<f64>,
+    /// x̃ = x − x_d.
+    pub error: DVector<f64>,
+    /// ẋ = J q̇.
+    pub velocity: DVector<f64>,
+    /// ẋ_d.
+    pub target_velocity: DVector<f64>,
+    /// ẍ_d.
+    pub target_acceleration: DVector<f64>,
+    data: Data,
+}
+
+impl TaskState {
+    /// ẋ̃ = ẋ − ẋ_d of row `r`.
+    pub fn error_rate(&self, r: usize) -> f64 {
+        self.velocity[r] - self.target_velocity[r]
+    }
+}
+
+fn bad(field: String, value: String, reason: &str) -> ControlError {
+    ControlError::Parameter { field, value, reason: reason.into() }
+}
+
+impl Tasks {
+    /// Check and resolve `specs` on `model`: frames and joints exist, axes are 0–2 without
+    /// repeats, gains are positive and finite, levels run 1 … r with a task on every level, a task
+    /// has at least one row, and no level asks for more rows than the robot has joints (such a
+    /// level could never be met).
+    pub fn new(model: &Model, specs: &[TaskSpec]) -> ControlResult<Self> {
+        let n = model.nv();
+        if specs.is_empty() {
+            return Err(bad("tasks".into(), "[]".into(), "a task-space controller needs at least one task"));
+        }
+        let r = specs.iter().map(|s| s.level).max().unwrap_or(0);
+        for (i, s) in specs.iter().enumerate() {
+            let f = |k: &str| format!("tasks[{i}].{k}");
+            if s.level == 0 {
+                return Err(bad(f("level"), "0".into(), "levels start at 1 (the highest priority)"));
+            }
+            for (k, v) in [("stiffness", s.stiffness), ("damping", s.damping)] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(bad(f(k), v.to_string(), "must be finite and > 0"));
+                }
+            }
+        }
+        for level in 1..=r {
+            if !specs.iter().any(|s| s.level == level) {
+                return Err(bad(
+                    "tasks.level".into(),
+                    level.to_string(),
+                    "no task on this level (levels 1 … r)",
+                ));
+            }
+        }
+        let mut order: Vec<usize> = (0..specs.len()).collect();
+        order.sort_by_key(|&i| specs[i].level); // stable: task order kept within a level
+        let mut tasks = Vec::with_capacity(specs.len());
+        let mut levels: Vec<Option<Range<usize>>> = vec![None; r];
+        let (mut stiffness, mut damping) = (Vec::new(), Vec::new());
+        let mut row = 0;
+        for &i in &order {
+            let s = &specs[i];
+            let f = |k: &str| format!("tasks[{i}].{k}");
+            let frame = |name: &str| {
+                model.frame_id(name).map_err(|e| bad(f("frame"), format!("\"{name}\""), &e.to_string()))
+            };
+            let (kind, m) = match &s.kind {
+                TaskKind::Position { frame: name, axes } => {
+                    let id = frame(name)?;
+                    let mut seen = [false; 3];
+                    for &a in axes {
+                        if a > 2 || seen[a] {
+                            return Err(bad(
+                                f("axes"),
+                                format!("{axes:?}"),
+                                "axes are 0, 1, 2 (x, y, z), each once",
+                            ));
+                        }
+                        seen[a] = true;
+                    }
+                    (Resolved::Position { frame: id, axes: axes.clone() }, axes.len())
+                }
+                TaskKind::Orientation { frame: name } => (Resolved::Orientation { frame: frame(name)? }, 3),
+                TaskKind::Joint { joints } => {
+                    let mut seen = vec![false; n];
+                    for &j in joints {
+                        if j >= n || seen[j] {
+                            return Err(bad(
+                                f("joints"),
+                                format!("{joints:?}"),
+                                &format!("joint indices are 0 … {}, each once", n - 1),
+                            ));
+                        }
+                        seen[j] = true;
+                    }
+                    (Resolved::Joint { joints: joints.clone() }, joints.len())
+                }
+            };
+            if m == 0 {
+                return Err(bad(f("kind"), format!("{:?}", s.kind), "a task needs at least one coordinate"));
+            }
+            let lv = levels[s.level - 1].get_or_insert(row..row);
+            lv.end = row + m;
+            tasks.push(Task { name: s.name.clone(), kind, rows: row..row + m });
+            stiffness.extend(std::iter::repeat(s.stiffness).take(m));
+            damping.extend(std::iter::repeat(s.damping).take(m));
+            row += m;
+        }
+        let levels: Vec<Range<usize>> = levels.into_iter().map(|l| l.unwrap_or(0..0)).collect();
+        for (l, rows) in levels.iter().enumerate() {
+            if rows.len() > n {
+                return Err(bad(
+                    format!("level {}", l + 1),
+                    format!("{} task rows", rows.len()),
+                    &format!("more rows than the robot's {n} joints: the level can never be met"),
+                ));
+            }
+        }
+        Ok(Self {
+            model: model.clone(),
+            tasks,
+            levels,
+            stiffness: DVector::from_vec(stiffness),
+            damping: DVector::from_vec(damping),
+        })
+    }
+
+    /// The tasks of a reference sample (its order, kinds and levels) with one K_P and K_V per
+    /// task.
+    pub fn from_reference(
+        model: &Model,
+        template: &ReferenceSample,
+        stiffness: &[f64],
+        damping: &[f64],
+    ) -> ControlResult<Self> {
+        let k = template.tasks.len();
+        for (name, g) in [("stiffness", stiffness), ("damping", damping)] {
+            if g.len() != k {
+                return Err(bad(name.into(), format!("{g:?}"), &format!("needs one value per task ({k})")));
+            }
+        }
+        let specs: Vec<TaskSpec> = template
+            .tasks
+            .iter()
+            .enumerate()
+            .map(|(i, t)| TaskSpec {
+                name: t.name.clone(),
+                kind: t.kind.clone(),
+                level: t.level,
+                stiffness: stiffness[i],
+                damping: damping[i],
+            })
+            .collect();
+        let tasks = Self::new(model, &specs)?;
+        // The controller sorts by level; the reference must already be in that order.
+        if template.tasks.windows(2).any(|w| w[0].level > w[1].level) {
+            return Err(bad("reference.tasks".into(), "(order)".into(), "tasks must be listed by level"));
+        }
+        Ok(tasks)
+    }
+
+    /// The robot model the tasks are evaluated on.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Number of levels r.
+    pub fn levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Rows of level `l` (0-based) in the stacked task vector.
+    pub fn level_rows(&self, l: usize) -> Range<usize> {
+        self.levels[l].clone()
+    }
+
+    /// Total task rows.
+    pub fn rows(&self) -> usize {
+        self.levels.last().map_or(0, |r| r.end)
+    }
+
+    /// K_P per row.
+    pub fn stiffness(&self) -> &DVector<f64> {
+        &self.stiffness
+    }
+
+    /// K_V per row.
+    pub fn damping(&self) -> &DVector<f64> {
+        &self.damping
+    }
+
+    /// Task names in row order of their first row.
+    pub fn names(&self) -> Vec<&str> {
+        self.tasks.iter().map(|t| t.name.as_str()).collect()
+    }
+
+    /// A state buffer for [`Tasks::evaluate`].
+    pub fn state(&self) -> TaskState {
+        let (m, n) = (self.rows(), self.model.nv());
+        TaskState {
+            jacobian: DMatrix::zeros(m, n),
+            jdot_qdot: DVector::zeros(m),
+            error: DVector::zeros(m),
+            velocity: DVector::zeros(m),
+            target_velocity: DVector::zeros(m),
+            target_acceleration: DVector::zeros(m),
+            data: Data::new(&self.model),
+        }
+    }
+
+    fn targets<'a>(&self, reference: &'a ReferenceSample) -> ControlResult<&'a [TaskTarget]> {
+        if reference.tasks.len() != self.tasks.len() {
+            return Err(ControlError::Input {
+                field: "reference.tasks",
+                reason: format!(
+                    "{} tasks, the controller was built for {}",
+                    reference.tasks.len(),
+                    self.tasks.len()
+                ),
+            });
+        }
+        for (t, r) in self.tasks.iter().zip(&reference.tasks) {
+            let m = t.rows.len();
+            for (name, x) in [("x", &r.x), ("v", &r.v), ("a", &r.a)] {
+                if x.len() != m {
+                    return Err(ControlError::Input {
+                        field: "reference.tasks",
+                        reason: format!("task {}: {name} has length {}, expected {m}", t.name, x.len()),
+                    });
+                }
+                if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+                    return Err(ControlError::Input {
+                        field: "reference.tasks",
+                        reason: format!("task {}: {name}[{i}] = {} is not finite", t.name, x[i]),
+                    });
+                }
+            }
+        }
+        Ok(&reference.tasks)
+    }
+
+    /// J, J̇q̇, x̃, ẋ and the targets' ẋ_d, ẍ_d at (q, q̇), into `out` (no allocation).
+    pub fn evaluate(
+        &self,
+        q: &[f64],
+        v: &[f64],
+        reference: &ReferenceSample,
+        out: &mut TaskState,
+    ) -> ControlResult<()> {
+        let targets = self.targets(reference)?;
+        let model = &self.model;
+        for (t, target) in self.tasks.iter().zip(targets) {
+            let r0 = t.rows.start;
+            match &t.kind {
+                Resolved::Position { frame, axes } => {
+                    let jac = frame_jacobian(model, &mut out.data, q, *frame)?;
+                    for (c, &a) in axes.iter().enumerate() {
+                        out.jacobian.row_mut(r0 + c).copy_from(&jac.row(a));
+                    }
+                    let p = frame_placement(model, &out.data, *frame)?.translation;
+                    let acc = frame_jdot_qdot(model, &mut out.data, q, v, *frame)?;
+                    for (c, &a) in axes.iter().enumerate() {
+                        out.error[r0 + c] = p[a] - target.x[c];
+                        out.jdot_qdot[r0 + c] = acc[a];
+                    }
+                }
+                Resolved::Orientation { frame } => {
+                    let jac = frame_jacobian(model, &mut out.data, q, *frame)?;
+                    for c in 0..3 {
+                        out.jacobian.row_mut(r0 + c).copy_from(&jac.row(3 + c));
+                    }
+                    let r = frame_placement(model, &out.data, *frame)?.rotation;
+                    let rd = rotation_exp(&Vec3::new(target.x[0], target.x[1], target.x[2]));
+                    let e = rotation_log(&(r * rd.transpose()));
+                    let acc = frame_jdot_qdot(model, &mut out.data, q, v, *frame)?;
+                    for c in 0..3 {
+                        out.error[r0 + c] = e[c];
+                        out.jdot_qdot[r0 + c] = acc[3 + c];
+                    }
+                }
+                Resolved::Joint { joints } => {
+                    for (c, &j) in joints.iter().enumerate() {
+                        let mut row = out.jacobian.row_mut(r0 + c);
+                        row.fill(0.0);
+                        row[j] = 1.0;
+                        out.error[r0 + c] = q[j] - target.x[c];
+                        out.jdot_qdot[r0 + c] = 0.0;
+                    }
+                }
+            }
+            for c in 0..t.rows.len() {
+                out.target_velocity[r0 + c] = target.v[c];
+                out.target_acceleration[r0 + c] = target.a[c];
+            }
+        }
+        for r in 0..self.rows() {
+            out.velocity[r] = out.jacobian.row(r).iter().zip(v).map(|(a, b)| a * b).sum();
+        }
+        Ok(())
+    }
+
+    /// The displacement of the targets from `now` to `later` in the error chart of
+    /// [`Tasks::evaluate`] (x_d(later) − x_d(now); for an orientation log(R_d,later R_d,nowᵀ)),
+    /// and the targets' velocity and acceleration at `later`, per row into `dx`, `dv`, `da`.
+    pub fn target_step(
+        &self,
+        now: &ReferenceSample,
+        later: &ReferenceSample,
+        dx: &mut [f64],
+        dv: &mut [f64],
+        da: &mut [f64],
+    ) -> ControlResult<()> {
+        let a = self.targets(now)?;
+        let b = self.targets(later)?;
+        for ((t, ta), tb) in self.tasks.iter().zip(a).zip(b) {
+            let r0 = t.rows.start;
+            match t.kind {
+                Resolved::Orientation { .. } => {
+                    let ra = rotation_exp(&Vec3::new(ta.x[0], ta.x[1], ta.x[2]));
+                    let rb = rotation_exp(&Vec3::new(tb.x[0], tb.x[1], tb.x[2]));
+                    let w = rotation_log(&(rb * ra.transpose()));
+                    dx[r0..r0 + 3].copy_from_slice(w.as_slice());
+                }
+                _ => {
+                    for c in 0..t.rows.len() {
+                        dx[r0 + c] = tb.x[c] - ta.x[c];
+                    }
+                }
+            }
+            for c in 0..t.rows.len() {
+                dv[r0 + c] = tb.v[c];
+                da[r0 + c] = tb.a[c];
+            }
+        }
+        Ok(())
+    }
+}
