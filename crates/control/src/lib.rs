@@ -15,13 +15,16 @@ pub mod asmc;
 mod common;
 pub mod computed_torque;
 mod error;
+pub mod hqp;
 pub mod ibs;
 pub mod impc;
 mod interface;
+pub mod osf;
 pub mod pd;
 pub mod riccati;
 pub mod task;
 pub mod tde;
+pub mod tdeosf;
 
 pub use error::{ControlError, ControlResult};
 pub use interface::{

@@ -1,0 +1,433 @@
+//! HQP — hierarchical quadratic programming on the nominal model, the constrained model-based
+//! Ch. 4 baseline "\[61\] style", as Sec. 4.1.1 and 4.4.3 describe it: one QP per priority level
+//! over the torque, Cartesian forces through the equivalent Cartesian mass matrix (JM⁻¹Jᵀ)⁻¹ in the
+//! costs, strict hierarchy by equality constraints built with the nominal inertia (no null-space
+//! projection), torque limits as constraints.
+//!
+//! The bibliography is not available; this is the project's reading. With the nominal model's
+//! M̂(q) (rotor inertia included) and ĥ = Ĉq̇ + ĝ + D̂q̇ (D̂ its viscous friction, as in
+//! [`crate::osf`]), at each period and for i = 1 … r:
+//!
+//! - Λᵢ = (Jᵢ M̂⁻¹ Jᵢᵀ)⁻¹ (the unprojected Cartesian mass of level i), ẍ_{i,ref} =
+//!   ẍ_{i,d} − K_V ẋ̃ᵢ − K_P x̃ᵢ (4.3);
+//! - τ*ᵢ = argmin_τ ‖Λᵢ (Jᵢ M̂⁻¹ (τ − ĥ) + J̇ᵢq̇ − ẍ_{i,ref})‖² + ε‖τ − ĥ‖²
+//!   s.t. J_p M̂⁻¹ τ = J_p M̂⁻¹ τ*_p for every higher level p < i, −τ_max ≤ τ ≤ τ_max.
+//!
+//! The cost is the level's Cartesian-force residual: Λᵢ times the difference between the task
+//! acceleration the torque would give on the nominal model and the one (4.3) asks for. The
+//! equalities keep each higher level's nominal task acceleration J_p M̂⁻¹(τ − ĥ) where its own QP
+//! put it (−J_p M̂⁻¹ĥ is the same on both sides and drops out) — with the nominal inertia, which is
+//! what the dissertation blames for HQP's degraded dynamic consistency under model error.
+//! ε = `regularization` (default 10⁻⁶, in the cost's units: (N·m)⁻² against Λ-weighted
+//! accelerations of order 1–100) makes the Hessian H = GᵀG + εI, G = Λᵢ Jᵢ M̂⁻¹, positive definite
+//! and picks τ closest to ĥ among the torques the level leaves free; its bias on a level's own
+//! task is of order ε/σ_min(G)². The QP handed to [`tdectl_qp::Solver`] is
+//! min ½τᵀHτ + fᵀτ with f = Gᵀ(Λᵢ(J̇ᵢq̇ − ẍ_{i,ref}) − Gĥ) − εĥ; one solver per level, built once
+//! with the level's shapes (Σ_{p<i} m_p equality rows), refactored with
+//! [`tdectl_qp::Solver::update_hessian`] and [`tdectl_qp::Solver::update_constraints`] each period,
+//! warm-started from its previous active set. τ = τ*_r.
+//!
+//! τ = τ*_{i−1} satisfies every constraint of level i, so a level's QP is always feasible in exact
+//! arithmetic. If a QP still does not return `Solved` (iteration limit, numerical trouble), the
+//! controller falls back to the last torque solved this period (τ*_{i−1}; for level 1 the previous
+//! command), clamped, skips the remaining levels, and counts it (`fallbacks`).
+//!
+//! **Singularity** (kinematic, the one the dissertation attributes to \[61\]): level i is singular
+//! when λ_min(Jᵢ M̂⁻¹ Jᵢᵀ) < `singular_tolerance` · λ_max(Jᵢ M̂⁻¹ Jᵢᵀ), or λ_max = 0 (a zero
+//! Jacobian); then `step` returns [`ControlError::Singular`] naming Λᵢ. Default 10⁻⁴.
+//!
+//! Diagnostics: `conditioning_L{i}` (λ_min/λ_max of Jᵢ M̂⁻¹ Jᵢᵀ), `qp_iterations` (sum over the
+//! levels), `fallbacks` (cumulative).
+
+// Comparisons are written so that NaN fails them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use crate::common::{check_scalar, clamp_torque};
+use crate::error::{ControlError, ControlResult};
+use crate::interface::{Controller, Measurement, QpSnapshot, ReferenceSample};
+use crate::osf::{
+    check_common, cholesky_in_place, cholesky_solve, spd_inverse, subscript, sym_eig_extremes,
+    task_accelerations, DEFAULT_SINGULAR_TOLERANCE,
+};
+use crate::task::{TaskState, Tasks};
+use nalgebra::{DMatrix, DVector};
+use std::ops::Range;
+use tdectl_model::{crba, nonlinear_effects, Data, Model};
+use tdectl_qp::{Settings, Solver, Status};
+
+/// HQP parameters.
+#[derive(Clone, Debug)]
+pub struct HqpConfig {
+    /// The task hierarchy with K_P, K_V per task (Table 4.1 / 4.5).
+    pub tasks: Tasks,
+    /// Torque limits, N·m (simple bounds of every QP).
+    pub torque_limit: Vec<f64>,
+    /// Relative eigenvalue floor of Jᵢ M̂⁻¹ Jᵢᵀ (> 0, < 1; default 10⁻⁴).
+    pub singular_tolerance: f64,
+    /// ε of the cost (> 0; default 10⁻⁶).
+    pub regularization: f64,
+    /// QP solver settings.
+    pub qp: Settings,
+}
+
+impl HqpConfig {
+    /// Defaults: tolerance 10⁻⁴, ε = 10⁻⁶, default solver settings.
+    pub fn new(tasks: Tasks, torque_limit: Vec<f64>) -> Self {
+        Self {
+            tasks,
+            torque_limit,
+            singular_tolerance: DEFAULT_SINGULAR_TOLERANCE,
+            regularization: 1e-6,
+            qp: Settings::default(),
+        }
+    }
+}
+
+/// One level's QP and its buffers.
+#[derive(Clone, Debug)]
+struct Level {
+    name: String,
+    singular: String,
+    rows: Range<usize>,
+    solver: Solver,
+    /// Jᵢ M̂⁻¹ Jᵢᵀ, then its Cholesky factor (m×m).
+    b: DMatrix<f64>,
+    work: DMatrix<f64>,
+    /// G = Λᵢ Jᵢ M̂⁻¹ (m×n).
+    g: DMatrix<f64>,
+    /// Λᵢ(J̇q̇ − ẍ_ref) − Gĥ (m).
+    d: DVector<f64>,
+    h: DMatrix<f64>,
+    f: DVector<f64>,
+    a_eq: DMatrix<f64>,
+    b_eq: DVector<f64>,
+    c: DMatrix<f64>,
+    none: DVector<f64>,
+    x: DVector<f64>,
+    status: Status,
+    iterations: usize,
+}
+
+/// The HQP controller (owns its nominal model, one QP solver per level and workspaces).
+#[derive(Clone, Debug)]
+pub struct Hqp {
+    model: Model,
+    data: Data,
+    tasks: Tasks,
+    state: TaskState,
+    levels: Vec<Level>,
+    limit: Vec<f64>,
+    lb: DVector<f64>,
+    ub: DVector<f64>,
+    eps: f64,
+    tolerance: f64,
+    viscous: Vec<f64>,
+    xdd_ref: DVector<f64>,
+    m_hat: DMatrix<f64>,
+    m_inv: DMatrix<f64>,
+    chol: DMatrix<f64>,
+    h_hat: DVector<f64>,
+    /// Jᵢ M̂⁻¹ stacked (rows × n).
+    jm: DMatrix<f64>,
+    /// τ*ᵢ stacked per level (r × n).
+    tau_star: DMatrix<f64>,
+    col: Vec<f64>,
+    tau: DVector<f64>,
+    conditioning: Vec<f64>,
+    qp_iterations: usize,
+    fallbacks: usize,
+    /// Levels solved in the last step (for `visit_qps`).
+    solved_levels: usize,
+}
+
+impl Hqp {
+    /// HQP on the nominal `model` (e.g. [`crate::abs::nominal_model`]); checks every parameter.
+    pub fn new(model: Model, c: HqpConfig) -> ControlResult<Self> {
+        let n = model.nv();
+        check_common(&c.tasks, n, &c.torque_limit, c.singular_tolerance)?;
+        check_scalar("regularization", c.regularization)?;
+        let qp_err = |e: tdectl_qp::InputError| ControlError::Parameter {
+            field: "qp".into(),
+            value: format!("{:?}", c.qp),
+            reason: e.to_string(),
+        };
+        let mut levels = Vec::with_capacity(c.tasks.levels());
+        for l in 0..c.tasks.levels() {
+            let rows = c.tasks.level_rows(l);
+            let m = rows.len();
+            let me = rows.start;
+            let h = DMatrix::identity(n, n);
+            let a_eq = DMatrix::zeros(me, n);
+            let cm = DMatrix::zeros(0, n);
+            let solver = Solver::new(&h, &a_eq, &cm, c.qp).map_err(qp_err)?;
+            let s = subscript(l + 1);
+            levels.push(Level {
+                name: format!("hqp_L{}", l + 1),
+                singular: format!("Λ{s} = (J{s} M̂⁻¹ J{s}ᵀ)⁻¹"),
+                rows,
+                solver,
+                b: DMatrix::zeros(m, m),
+                work: DMatrix::zeros(m, m),
+                g: DMatrix::zeros(m, n),
+                d: DVector::zeros(m),
+                h,
+                f: DVector::zeros(n),
+                a_eq,
+                b_eq: DVector::zeros(me),
+                c: cm,
+                none: DVector::zeros(0),
+                x: DVector::zeros(n),
+                status: Status::Solved,
+                iterations: 0,
+            });
+        }
+        let lim = DVector::from_column_slice(&c.torque_limit);
+        let viscous = model.joints().iter().map(|j| j.damping).collect();
+        let r = c.tasks.levels();
+        Ok(Self {
+            data: Data::new(&model),
+            model,
+            state: c.tasks.state(),
+            xdd_ref: DVector::zeros(c.tasks.rows()),
+            jm: DMatrix::zeros(c.tasks.rows(), n),
+            tasks: c.tasks,
+            levels,
+            lb: -&lim,
+            ub: lim,
+            limit: c.torque_limit,
+            eps: c.regularization,
+            tolerance: c.singular_tolerance,
+            viscous,
+            m_hat: DMatrix::zeros(n, n),
+            m_inv: DMatrix::zeros(n, n),
+            chol: DMatrix::zeros(n, n),
+            h_hat: DVector::zeros(n),
+            tau_star: DMatrix::zeros(r, n),
+            col: vec![0.0; n],
+            tau: DVector::zeros(n),
+            conditioning: vec![f64::NAN; r],
+            qp_iterations: 0,
+            fallbacks: 0,
+            solved_levels: 0,
+        })
+    }
+
+    /// The nominal model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// QPs that did not return `Solved` since construction or reset.
+    pub fn fallbacks(&self) -> usize {
+        self.fallbacks
+    }
+}
+
+impl Controller for Hqp {
+    fn name(&self) -> &str {
+        "hqp"
+    }
+
+    fn nv(&self) -> usize {
+        self.tau.len()
+    }
+
+    fn reset(&mut self) {
+        self.tau.fill(0.0);
+        self.conditioning.fill(f64::NAN);
+        self.qp_iterations = 0;
+        self.fallbacks = 0;
+        self.solved_levels = 0;
+        for lv in &mut self.levels {
+            lv.solver.reset();
+        }
+    }
+
+    fn step(&mut self, meas: &Measurement, reference: &ReferenceSample) -> ControlResult<&DVector<f64>> {
+        let n = self.tau.len();
+        meas.check(n)?;
+        let (q, v) = (meas.q.as_slice(), meas.v.as_slice());
+        self.tasks.evaluate(q, v, reference, &mut self.state)?;
+        task_accelerations(&self.tasks, &self.state, &mut self.xdd_ref);
+        self.m_hat.copy_from(crba(&self.model, &mut self.data, q)?);
+        self.h_hat.copy_from(nonlinear_effects(&self.model, &mut self.data, q, v)?);
+        for i in 0..n {
+            self.h_hat[i] += self.viscous[i] * meas.v[i];
+        }
+        if !spd_inverse(&self.m_hat, &mut self.chol, &mut self.m_inv, &mut self.col) {
+            return Err(ControlError::Singular { matrix: "M̂".into(), time: meas.time });
+        }
+        // Jᵢ M̂⁻¹ for all rows.
+        let s = &self.state;
+        for i in 0..self.tasks.rows() {
+            for j in 0..n {
+                let mut acc = 0.0;
+                for k in 0..n {
+                    acc += s.jacobian[(i, k)] * self.m_inv[(k, j)];
+                }
+                self.jm[(i, j)] = acc;
+            }
+        }
+        self.conditioning.fill(f64::NAN);
+        self.qp_iterations = 0;
+        self.solved_levels = 0;
+        // Every level's kinematic check first: a singular level stops the controller before any QP.
+        for (l, lv) in self.levels.iter_mut().enumerate() {
+            let r = lv.rows.clone();
+            for (a, i) in r.clone().enumerate() {
+                for (b, c) in r.clone().enumerate() {
+                    let mut acc = 0.0;
+                    for k in 0..n {
+                        acc += self.jm[(i, k)] * s.jacobian[(c, k)];
+                    }
+                    lv.b[(a, b)] = acc;
+                }
+            }
+            let m = r.len();
+            for a in 0..m {
+                for b in a + 1..m {
+                    let x = 0.5 * (lv.b[(a, b)] + lv.b[(b, a)]);
+                    lv.b[(a, b)] = x;
+                    lv.b[(b, a)] = x;
+                }
+            }
+            lv.work.copy_from(&lv.b);
+            let (lo, hi) = sym_eig_extremes(&mut lv.work);
+            let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
+            self.conditioning[l] = ratio;
+            if !(ratio >= self.tolerance) || !cholesky_in_place(&mut lv.b) {
+                return Err(ControlError::Singular { matrix: lv.singular.clone(), time: meas.time });
+            }
+        }
+        let mut fallback_from: Option<usize> = None;
+        for l in 0..self.levels.len() {
+            let lv = &mut self.levels[l];
+            let r = lv.rows.clone();
+            let m = r.len();
+            // G = Λ Jᵢ M̂⁻¹ (column by column through the Cholesky factor of Jᵢ M̂⁻¹ Jᵢᵀ).
+            for j in 0..n {
+                let col = &mut self.col[..m];
+                for (a, i) in r.clone().enumerate() {
+                    col[a] = self.jm[(i, j)];
+                }
+                cholesky_solve(&lv.b, col);
+                for (a, x) in col.iter().enumerate() {
+                    lv.g[(a, j)] = *x;
+                }
+            }
+            // d = Λ(J̇q̇ − ẍ_ref) − G ĥ.
+            for (a, i) in r.clone().enumerate() {
+                lv.d[a] = s.jdot_qdot[i] - self.xdd_ref[i];
+            }
+            cholesky_solve(&lv.b, lv.d.as_mut_slice());
+            for a in 0..m {
+                let mut acc = 0.0;
+                for k in 0..n {
+                    acc += lv.g[(a, k)] * self.h_hat[k];
+                }
+                lv.d[a] -= acc;
+            }
+            // H = GᵀG + εI, f = Gᵀd − εĥ.
+            for i in 0..n {
+                for j in 0..=i {
+                    let mut acc = 0.0;
+                    for a in 0..m {
+                        acc += lv.g[(a, i)] * lv.g[(a, j)];
+                    }
+                    lv.h[(i, j)] = acc;
+                    lv.h[(j, i)] = acc;
+                }
+                lv.h[(i, i)] += self.eps;
+                let mut acc = 0.0;
+                for a in 0..m {
+                    acc += lv.g[(a, i)] * lv.d[a];
+                }
+                lv.f[i] = acc - self.eps * self.h_hat[i];
+            }
+            // J_p M̂⁻¹ τ = J_p M̂⁻¹ τ*_p, p < i.
+            for p in 0..l {
+                let rp = self.tasks.level_rows(p);
+                for i in rp {
+                    let mut acc = 0.0;
+                    for k in 0..n {
+                        lv.a_eq[(i, k)] = self.jm[(i, k)];
+                        acc += self.jm[(i, k)] * self.tau_star[(p, k)];
+                    }
+                    lv.b_eq[i] = acc;
+                }
+            }
+            let ok = lv.solver.update_hessian(&lv.h).is_ok()
+                && lv.solver.update_constraints(&lv.a_eq, &lv.c).is_ok();
+            lv.status = if ok {
+                lv.solver.solve_with_bounds(&lv.f, &lv.b_eq, &lv.none, &lv.none, &self.lb, &self.ub)
+            } else {
+                Status::InvalidInput(tdectl_qp::InputError::NotPositiveDefinite { row: 0 })
+            };
+            lv.iterations = lv.solver.iterations();
+            self.qp_iterations += lv.iterations;
+            lv.x.copy_from(lv.solver.x());
+            self.solved_levels = l + 1;
+            if lv.status != Status::Solved || lv.x.iter().any(|x| !x.is_finite()) {
+                fallback_from = Some(l);
+                break;
+            }
+            for k in 0..n {
+                self.tau_star[(l, k)] = lv.x[k];
+            }
+        }
+        match fallback_from {
+            None => {
+                let r = self.levels.len() - 1;
+                for k in 0..n {
+                    self.tau[k] = self.tau_star[(r, k)];
+                }
+            }
+            Some(l) => {
+                self.fallbacks += 1;
+                if l > 0 {
+                    for k in 0..n {
+                        self.tau[k] = self.tau_star[(l - 1, k)];
+                    }
+                }
+                // Level 1 failed: keep the previous command.
+            }
+        }
+        clamp_torque(&mut self.tau, &self.limit, &meas.tau_prev);
+        Ok(&self.tau)
+    }
+
+    fn diagnostic_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = (1..=self.levels.len()).map(|i| format!("conditioning_L{i}")).collect();
+        names.push("qp_iterations".into());
+        names.push("fallbacks".into());
+        names
+    }
+
+    fn diagnostics(&self, out: &mut [f64]) {
+        let r = self.levels.len();
+        out[..r].copy_from_slice(&self.conditioning);
+        out[r] = self.qp_iterations as f64;
+        out[r + 1] = self.fallbacks as f64;
+    }
+
+    fn visit_qps(&self, visit: &mut dyn FnMut(&QpSnapshot<'_>)) {
+        for lv in &self.levels[..self.solved_levels] {
+            visit(&QpSnapshot {
+                name: &lv.name,
+                constant_matrices: false,
+                h: &lv.h,
+                f: &lv.f,
+                a_eq: &lv.a_eq,
+                b_eq: &lv.b_eq,
+                c: &lv.c,
+                l: &lv.none,
+                u: &lv.none,
+                lb: &self.lb,
+                ub: &self.ub,
+                x: &lv.x,
+                status: lv.status,
+                iterations: lv.iterations,
+            });
+        }
+    }
+}
