@@ -87,7 +87,11 @@ struct Run {
     steps: usize,
     fallbacks: f64,
     max_qp_iterations: f64,
+    /// RMS per row over RT2's conflict window [1.8, 4.1] s (the steps run in it).
+    window_rms: Vec<f64>,
 }
+
+const WINDOW: (f64, f64) = (1.8, 4.1);
 
 fn run(kind: Kind, model: Model, reference: Box<dyn Reference>, q0: &[f64], duration: f64) -> Run {
     let ctl = controller(kind, &model, &reference.template());
@@ -119,6 +123,8 @@ fn run_with(
     };
     let rows = eval.rows();
     let mut sq = vec![0.0; rows];
+    let mut wsq = vec![0.0; rows];
+    let mut wsteps = 0usize;
     let mut steps = 0usize;
     let mut max_tau = 0.0f64;
     let levels = eval.levels();
@@ -128,9 +134,14 @@ fn run_with(
     let status = cl
         .run(|r| {
             eval.evaluate(r.q_true, &zeros, r.reference, &mut state).unwrap();
-            for (s, e) in sq.iter_mut().zip(state.error.iter()) {
+            let in_window = r.time >= WINDOW.0 && r.time <= WINDOW.1;
+            for ((s, w), e) in sq.iter_mut().zip(wsq.iter_mut()).zip(state.error.iter()) {
                 *s += e * e;
+                if in_window {
+                    *w += e * e;
+                }
             }
+            wsteps += usize::from(in_window);
             for (i, t) in r.tau_command.iter().enumerate() {
                 assert!(t.is_finite() && t.abs() <= lim[i] + 1e-12, "τ[{i}] = {t} at t = {}", r.time);
                 max_tau = max_tau.max(t.abs() / lim[i]);
@@ -153,7 +164,17 @@ fn run_with(
         })
         .unwrap();
     let rms = sq.iter().map(|s| (s / steps.max(1) as f64).sqrt()).collect();
-    Run { status, rms, max_tau, worst_conditioning: worst, steps, fallbacks, max_qp_iterations: max_it }
+    let window_rms = wsq.iter().map(|s| (s / wsteps.max(1) as f64).sqrt()).collect();
+    Run {
+        status,
+        rms,
+        max_tau,
+        worst_conditioning: worst,
+        steps,
+        fallbacks,
+        max_qp_iterations: max_it,
+        window_rms,
+    }
 }
 
 fn report(label: &str, r: &Run) {
@@ -170,6 +191,8 @@ fn report(label: &str, r: &Run) {
         r.fallbacks,
         r.max_qp_iterations
     );
+    let w: Vec<String> = r.window_rms.iter().map(|e| format!("{e:.3e}")).collect();
+    eprintln!("  RMS over [{}, {}] s: [{}]", WINDOW.0, WINDOW.1, w.join(", "));
 }
 
 fn deg(x: f64) -> f64 {
@@ -393,4 +416,71 @@ fn rt1_osf_with_the_true_model_for_comparison() {
     let osf = Osf::new(model.clone(), OsfConfig::new(t, limits(&model))).unwrap();
     let r = run_with(Box::new(osf), model, Box::new(reference), &rt_q0(), 5.0);
     report("RT1 OSF on the true model (reference point)", &r);
+}
+
+/// iiwa14 with levels 1 (TCP position) and 2 (TCP orientation), one joint left for the null-space
+/// damping, at a regular configuration.
+fn iiwa_two_levels() -> (Model, ReferenceSample, Measurement) {
+    let model = iiwa14();
+    let rt4 = Rt4::new().unwrap();
+    let mut s = rt4.template();
+    rt4.sample(2.0, &mut s);
+    s.tasks.truncate(2);
+    let mut m = Measurement::zeros(7);
+    let q: [f64; 7] = [0.3, 0.7, -0.4, 1.1, 0.5, -0.6, 0.2];
+    let v: [f64; 7] = [0.2, -0.1, 0.3, 0.1, -0.2, 0.4, 0.1];
+    m.q.copy_from_slice(&q);
+    m.v.copy_from_slice(&v);
+    (model, s, m)
+}
+
+#[test]
+fn osf_meets_every_level_on_its_model_and_hqp_agrees_without_active_limits() {
+    use tdectl_model::{crba, nonlinear_effects, Data};
+    let (model, s, m) = iiwa_two_levels();
+    let nominal = nominal_model(&model).unwrap();
+    let t = tasks(&model, &s);
+    let big = vec![1e4; 7];
+    let mut osf = Osf::new(nominal.clone(), OsfConfig::new(t.clone(), big.clone())).unwrap();
+    let tau_osf = osf.step(&m, &s).unwrap().clone();
+    // q̈ the nominal model gives under τ: M̂⁻¹(τ − ĥ − D̂q̇).
+    let mut data = Data::new(&nominal);
+    let mh = crba(&nominal, &mut data, m.q.as_slice()).unwrap().clone();
+    let h = nonlinear_effects(&nominal, &mut data, m.q.as_slice(), m.v.as_slice()).unwrap().clone();
+    let d = DVector::from_iterator(7, nominal.joints().iter().map(|j| j.damping));
+    let qdd = mh.clone().cholesky().unwrap().solve(&(&tau_osf - &h - d.component_mul(&m.v)));
+    let mut state = t.state();
+    t.evaluate(m.q.as_slice(), m.v.as_slice(), &s, &mut state).unwrap();
+    for r in 0..t.rows() {
+        let acc = (state.jacobian.row(r) * &qdd)[0] + state.jdot_qdot[r];
+        let want = state.target_acceleration[r]
+            - t.damping()[r] * state.error_rate(r)
+            - t.stiffness()[r] * state.error[r];
+        assert!((acc - want).abs() < 1e-8 * (1.0 + want.abs()), "row {r}: {acc} vs {want}");
+    }
+    // The null-space damping: M̂ (q̈ − q̈ without it) is in the remaining null space.
+    let mut c = OsfConfig::new(t.clone(), big.clone());
+    c.null_damping = 0.0;
+    let tau0 = Osf::new(nominal.clone(), c).unwrap().step(&m, &s).unwrap().clone();
+    let dq = mh.clone().cholesky().unwrap().solve(&(&tau_osf - &tau0));
+    assert!((&state.jacobian * &dq).amax() < 1e-9 && dq.amax() > 1e-3, "{dq}");
+    // HQP without active limits solves the same levels exactly: the same torque up to ε's bias
+    // (and the free direction, where OSF damps and HQP stays closest to ĥ).
+    let mut t3 = Rt1::new().unwrap().template();
+    let rt1 = Rt1::new().unwrap();
+    rt1.sample(1.3, &mut t3);
+    let p = planar3();
+    let mut mp = Measurement::zeros(3);
+    mp.q.copy_from_slice(&[0.2, 1.4, -1.2]);
+    mp.v.copy_from_slice(&[0.1, -0.2, 0.3]);
+    let tp = tasks(&p, &t3);
+    let a = Osf::new(nominal_model(&p).unwrap(), OsfConfig::new(tp.clone(), vec![1e3; 3]))
+        .unwrap()
+        .step(&mp, &t3)
+        .unwrap()
+        .clone();
+    let mut hqp = Hqp::new(nominal_model(&p).unwrap(), HqpConfig::new(tp, vec![1e3; 3])).unwrap();
+    let b = hqp.step(&mp, &t3).unwrap().clone();
+    eprintln!("planar3 OSF τ = {:?}, HQP τ = {:?}", a.as_slice(), b.as_slice());
+    assert!((&a - &b).amax() < 1e-4 * (1.0 + a.amax()), "OSF {a} vs HQP {b}");
 }
