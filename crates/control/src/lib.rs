@@ -15,6 +15,7 @@ pub mod asmc;
 mod common;
 pub mod computed_torque;
 mod error;
+pub mod himpc;
 pub mod hqp;
 pub mod ibs;
 pub mod impc;

@@ -9,7 +9,7 @@ use crate::metrics::{ErrorStats, JointCost, QpStats, StepTimes, TaskCost, Violat
 use crate::plot::{plot_panels, plot_xy, Panel, Series};
 use crate::qp_dump::{QpDump, QpWriter};
 use crate::scenario::{
-    AsmcSpec, ControllerSpec, DisturbanceSpec, FrictionSpec, LoadedScenario, ScalarOrVec, Scenario,
+    AsmcSpec, ControllerSpec, DisturbanceSpec, FrictionSpec, HimpcSpec, LoadedScenario, ScalarOrVec, Scenario,
 };
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -18,9 +18,11 @@ use tdectl_control::abs::{nominal_model, Abs, AbsConfig};
 use tdectl_control::aismc::{Aismc, AismcConfig, Barrier};
 use tdectl_control::asmc::{Asmc, AsmcConfig};
 use tdectl_control::computed_torque::{ComputedTorque, ComputedTorqueConfig};
+use tdectl_control::himpc::{Himpc, HimpcConfig};
 use tdectl_control::ibs::{Ibs, IbsConfig, TdcConfig};
 use tdectl_control::impc::{Impc, ImpcConfig, SoftConstraints};
 use tdectl_control::pd::{Pd, PdConfig};
+use tdectl_control::task::Tasks;
 use tdectl_control::{Controller, TaskKind};
 use tdectl_model::spatial::{rotation_exp, rotation_log, Vec3};
 use tdectl_model::{forward_kinematics, frame_placement, robots, Data, FrameId, Model, Payload};
@@ -102,6 +104,8 @@ pub struct Summary {
     pub cost: Costs,
     /// Constraint violations.
     pub violations: Violations,
+    /// Smoothness of the command: RMS of τ(k) − τ(k−1) per joint, N·m.
+    pub delta_tau_rms: Vec<f64>,
     /// Controller time per step, µs.
     pub step_time_us: StepTimes,
     /// For controllers that solve QPs (diagnostics `qp_mode`, `qp_iterations`): iterations,
@@ -407,10 +411,103 @@ fn asmc(spec: &AsmcSpec, d: AsmcConfig, s: &Scenario, n: usize) -> ExperimentRes
     })?))
 }
 
-fn controller(s: &Scenario, model: &Model, limits: &Limits) -> ExperimentResult<Box<dyn Controller>> {
+/// M̄ of Chapter 4: the scenario's, or the dissertation's for its robots (planar3: 0.033 per
+/// joint, Sec. 4.5.1 — not the ḡ of Chapters 2–3; iiwa14: Sec. 4.6.1).
+fn m_bar_ch4(spec: &Option<ScalarOrVec>, s: &Scenario, n: usize) -> ExperimentResult<Vec<f64>> {
+    if let Some(m) = spec {
+        return m.expand("controller.m_bar", n);
+    }
+    match (s.robot.as_str(), n) {
+        ("planar3" | "planar3_vertical", 3) => Ok(vec![0.033; 3]),
+        ("iiwa14", 7) => Ok(vec![0.1, 0.21, 0.033, 0.042, 0.001, 0.001, 0.0003]),
+        _ => Err(ExperimentError::Scenario {
+            key: "controller.m_bar".into(),
+            value: "(missing)".into(),
+            reason: format!("no dissertation default for robot '{}': give M̄ per joint", s.robot),
+        }),
+    }
+}
+
+/// The reference's tasks with K_P, K_V per task (Tables 4.1 / 4.5 by default: 200 / 10 for the
+/// first task, 50 / 5 for the others).
+pub(crate) fn task_hierarchy(
+    model: &Model,
+    template: &tdectl_control::ReferenceSample,
+    stiffness: &Option<ScalarOrVec>,
+    damping: &Option<ScalarOrVec>,
+) -> ExperimentResult<Tasks> {
+    let k = template.tasks.len();
+    if k == 0 {
+        return Err(ExperimentError::Scenario {
+            key: "reference.kind".into(),
+            value: "(joint reference)".into(),
+            reason: "a task-space controller needs a task reference (rt1 … rt4, cartesian_waypoints)".into(),
+        });
+    }
+    let default =
+        |first: f64, rest: f64| (0..k).map(|i| if i == 0 { first } else { rest }).collect::<Vec<_>>();
+    let kp = match stiffness {
+        Some(v) => v.expand("controller.stiffness", k)?,
+        None => default(200.0, 50.0),
+    };
+    let kd = match damping {
+        Some(v) => v.expand("controller.damping", k)?,
+        None => default(10.0, 5.0),
+    };
+    Ok(Tasks::from_reference(model, template, &kp, &kd)?)
+}
+
+fn himpc(
+    spec: &HimpcSpec,
+    s: &Scenario,
+    model: &Model,
+    limits: &Limits,
+    template: &tdectl_control::ReferenceSample,
+    hiqp: bool,
+) -> ExperimentResult<Box<dyn Controller>> {
+    let n = model.nv();
+    let tasks = task_hierarchy(model, template, &spec.stiffness, &spec.damping)?;
+    let r = tasks.levels();
+    let mut d = HimpcConfig::dissertation(
+        tasks,
+        m_bar_ch4(&spec.m_bar, s, n)?,
+        s.sample_time,
+        limits.2.clone(),
+        limits.0.clone(),
+        limits.1.clone(),
+    );
+    if hiqp {
+        d = d.hiqp();
+    }
+    let per_level = |v: &Option<ScalarOrVec>, key: &str, default: f64| match v {
+        Some(v) => v.expand(key, r),
+        None => Ok(vec![default; r]),
+    };
+    let cfg = HimpcConfig {
+        horizon: spec.horizon.unwrap_or(d.horizon),
+        task_weight: per_level(&spec.task_weight, "controller.task_weight", 200.0)?,
+        input_weight: per_level(&spec.input_weight, "controller.input_weight", 10.0)?,
+        soft: SoftConstraints {
+            penalty: spec.soft_penalty.unwrap_or(d.soft.penalty),
+            weight: spec.soft_weight.unwrap_or(d.soft.weight),
+        },
+        qp: tdectl_qp::Settings { max_iterations: spec.max_iterations.unwrap_or(500), ..d.qp },
+        ..d
+    };
+    Ok(Box::new(Himpc::new(cfg)?))
+}
+
+fn controller(
+    s: &Scenario,
+    model: &Model,
+    limits: &Limits,
+    template: &tdectl_control::ReferenceSample,
+) -> ExperimentResult<Box<dyn Controller>> {
     let n = model.nv();
     let torque_limit = &limits.2;
     Ok(match &s.controller {
+        ControllerSpec::Himpc(spec) => himpc(spec, s, model, limits, template, false)?,
+        ControllerSpec::Hiqp(spec) => himpc(spec, s, model, limits, template, true)?,
         ControllerSpec::Asmc(spec) => asmc(spec, AsmcConfig::chapter2(torque_limit.to_vec()), s, n)?,
         ControllerSpec::Tsmc(spec) => asmc(spec, AsmcConfig::chapter3(torque_limit.to_vec()), s, n)?,
         ControllerSpec::Abs { k1, k2, gamma } => {
@@ -582,6 +679,8 @@ pub(crate) struct Prepared {
     template: tdectl_control::ReferenceSample,
     infos: Vec<TaskInfo>,
     limits: Limits,
+    /// For task references: the tasks with the gains of (4.3) that the cost (4.36) uses.
+    cost_tasks: Option<Tasks>,
 }
 
 pub(crate) fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
@@ -597,10 +696,10 @@ pub(crate) fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
     };
     let plant = Plant::new(model.clone(), plant_settings, &q0)?;
     let limits = limits(s, &model)?;
-    let ctrl = controller(s, &model, &limits)?;
+    let template = reference.template();
+    let ctrl = controller(s, &model, &limits, &template)?;
     let controller_name = ctrl.name().to_string();
     let diag_names = ctrl.diagnostic_names();
-    let template = reference.template();
     let infos = task_infos(&model, &template)?;
     let cl = ClosedLoop {
         plant,
@@ -617,7 +716,17 @@ pub(crate) fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
         },
     };
     cl.check()?;
-    Ok(Prepared { model, cl, controller_name, diag_names, template, infos, limits })
+    let cost_tasks = if template.tasks.is_empty() {
+        None
+    } else {
+        // The controller's gains if it tracks the tasks through (4.3), else Tables 4.1 / 4.5.
+        let (kp, kd) = match &s.controller {
+            ControllerSpec::Himpc(h) | ControllerSpec::Hiqp(h) => (h.stiffness.clone(), h.damping.clone()),
+            _ => (None, None),
+        };
+        Some(task_hierarchy(&model, &template, &kp, &kd)?)
+    };
+    Ok(Prepared { model, cl, controller_name, diag_names, template, infos, limits, cost_tasks })
 }
 
 /// Build and check everything a scenario names without running it: the errors `run_scenario`
@@ -629,7 +738,11 @@ pub fn check_scenario(loaded: &LoadedScenario) -> ExperimentResult<()> {
 /// Build, run, and write one scenario.
 pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentResult<Summary> {
     let s = &loaded.scenario;
-    let Prepared { model, mut cl, controller_name, diag_names, template, infos, limits } = prepare(loaded)?;
+    let Prepared { model, mut cl, controller_name, diag_names, template, infos, limits, cost_tasks } =
+        prepare(loaded)?;
+    let mut cost_state = cost_tasks.as_ref().map(Tasks::state);
+    let mut motion_error: Vec<f64> = vec![0.0; cost_tasks.as_ref().map_or(0, Tasks::rows)];
+    let mut dtau_sq_sum = vec![0.0; model.nv()];
     let (pos_lim, vel_lim, tau_lim) = limits;
     let n = model.nv();
 
@@ -762,13 +875,33 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
             } else {
                 r.tau_command.iter().zip(&prev_tau).map(|(a, b)| (a - b) * (a - b)).sum()
             };
+            // (4.36) weighs the motion-dynamics error (4.28) e = ẍ̃ + K_V ẋ̃ + K_P x̃ from the
+            // measurements (ẍ = J q̈ + J̇q̇ with the measured q̈).
+            if let (Some(tasks), Some(st)) = (&cost_tasks, cost_state.as_mut()) {
+                if let Err(err) = tasks.evaluate(m.q.as_slice(), m.v.as_slice(), r.reference, st) {
+                    failure = Some(err.into());
+                    return;
+                }
+                let (kp, kv) = (tasks.stiffness(), tasks.damping());
+                for (row, e) in motion_error.iter_mut().enumerate() {
+                    let acc: f64 =
+                        st.jacobian.row(row).iter().zip(m.a.iter()).map(|(j, a)| j * a).sum::<f64>()
+                            + st.jdot_qdot[row];
+                    *e = acc - st.target_acceleration[row]
+                        + kv[row] * st.error_rate(row)
+                        + kp[row] * st.error[row];
+                }
+            }
             let mut start = 0;
             for (cost, t) in task_costs.iter_mut().zip(&r.reference.tasks) {
-                cost.add(&errors[start..start + t.x.len()], dtau_sq);
+                cost.add(&motion_error[start..start + t.x.len()], dtau_sq);
                 start += t.x.len();
             }
         }
         for i in 0..n {
+            if r.k > 0 {
+                dtau_sq_sum[i] += (r.tau_command[i] - prev_tau[i]).powi(2);
+            }
             row.extend([r.tau_command[i], r.tau_applied[i], r.tau_external[i]]);
             violations.position.add(r.q_true[i], pos_lim[i].0, pos_lim[i].1, s.sample_time);
             violations.velocity.add(r.v_true[i], -vel_lim[i], vel_lim[i], s.sample_time);
@@ -846,6 +979,7 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
                 .collect(),
         },
         violations,
+        delta_tau_rms: dtau_sq_sum.iter().map(|s| (s / (times.len().max(2) - 1) as f64).sqrt()).collect(),
         step_time_us: StepTimes::from_ns(&mut times),
         qp: qp_stats(&log, &diag_names),
         wall_time_s,

@@ -461,6 +461,10 @@ pub enum ControllerSpec {
         #[serde(default)]
         split_joints: Option<bool>,
     },
+    /// HIMPC (4.28)–(4.34) on the reference's task hierarchy; `hiqp` is the same with N = 1.
+    Himpc(HimpcSpec),
+    /// HIQP: HIMPC with N = 1 (Sec. 4.5.2).
+    Hiqp(HimpcSpec),
     /// Computed torque on the nominal model (not in the dissertation).
     ComputedTorque {
         /// K_P (64).
@@ -473,6 +477,40 @@ pub enum ControllerSpec {
         #[serde(default)]
         model: Option<String>,
     },
+}
+
+/// Parameters of HIMPC/HIQP (omitted: Sec. 4.5.1 / 4.6.1 values).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HimpcSpec {
+    /// M̄ diagonal (planar3: 0.033 per joint, Sec. 4.5.1; iiwa14: DESIGN.md's).
+    #[serde(default)]
+    pub m_bar: Option<ScalarOrVec>,
+    /// Prediction horizon N (5; `hiqp`: 1).
+    #[serde(default)]
+    pub horizon: Option<usize>,
+    /// Qᵢ weight per level, or one for all (200).
+    #[serde(default)]
+    pub task_weight: Option<ScalarOrVec>,
+    /// Rᵢ weight per level, or one for all (10).
+    #[serde(default)]
+    pub input_weight: Option<ScalarOrVec>,
+    /// K_P per task in the reference's task order, or one for all (Tables 4.1/4.5: 200 for the
+    /// first task, 50 for the others).
+    #[serde(default)]
+    pub stiffness: Option<ScalarOrVec>,
+    /// K_V per task (10 for the first, 5 for the others).
+    #[serde(default)]
+    pub damping: Option<ScalarOrVec>,
+    /// Exact-penalty weight ρ of softened state limits (1e6).
+    #[serde(default)]
+    pub soft_penalty: Option<f64>,
+    /// Quadratic slack weight w (1e6).
+    #[serde(default)]
+    pub soft_weight: Option<f64>,
+    /// QP iteration cap per level (500).
+    #[serde(default)]
+    pub max_iterations: Option<usize>,
 }
 
 /// Parameters of ASMC/TSMC (omitted: the chapter's values).

@@ -508,23 +508,45 @@ impl Solver {
 
     /// Columns of mt = L⁻¹ (row k)ᵀ for the rows of Aₑ and C.
     fn load_rows(&mut self) -> Result<(), InputError> {
-        for k in 0..self.me + self.mc {
-            for j in 0..self.n {
-                self.mt[(j, k)] = self.rows[(k, j)];
+        let (n, mtot) = (self.n, self.me + self.mc);
+        self.mt.columns_mut(0, mtot).tr_copy_from(&self.rows);
+        // One forward substitution for all rows (column-oriented, no allocation).
+        let mut cols = self.mt.columns_mut(0, mtot);
+        for i in 0..n {
+            let d = self.l[(i, i)];
+            for k in 0..mtot {
+                let x = cols[(i, k)] / d;
+                cols[(i, k)] = x;
+                if x != 0.0 {
+                    let lcol = self.l.column(i);
+                    let mut ck = cols.column_mut(k);
+                    ck.rows_mut(i + 1, n - i - 1).axpy(-x, &lcol.rows(i + 1, n - i - 1), 1.0);
+                }
             }
         }
-        for k in 0..self.me + self.mc {
-            for i in 0..self.n {
-                let mut s = self.mt[(i, k)];
-                for j in 0..i {
-                    s -= self.l[(i, j)] * self.mt[(j, k)];
-                }
-                self.mt[(i, k)] = s / self.l[(i, i)];
-            }
+        for k in 0..mtot {
             self.row_norm2[k] = self.mt.column(k).norm_squared();
         }
         self.factor_valid = false;
         Ok(())
+    }
+
+    /// [`Solver::update_hessian`] and [`Solver::update_constraints`] in one: H, Aₑ and C replaced,
+    /// one factorization, one pass over the rows (what a task-space MPC needs every step).
+    pub fn update(
+        &mut self,
+        h: &DMatrix<f64>,
+        a_eq: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+    ) -> Result<(), InputError> {
+        check_dims("h", h.shape(), self.n, self.n)?;
+        check_dims("a_eq", a_eq.shape(), self.me, self.n)?;
+        check_dims("c", c.shape(), self.mc, self.n)?;
+        check_finite("a_eq", a_eq)?;
+        check_finite("c", c)?;
+        self.rows.view_mut((0, 0), (self.me, self.n)).copy_from(a_eq);
+        self.rows.view_mut((self.me, 0), (self.mc, self.n)).copy_from(c);
+        self.update_hessian(h)
     }
 
     /// Forgets the warm-start active set (the next solve starts cold).

@@ -1,0 +1,769 @@
+//! HIMPC: hierarchical incremental MPC (Sec. 4.4, (4.28)–(4.34), App. B); HIQP is HIMPC with
+//! N = 1 (Sec. 4.5.2), a configuration of this controller.
+//!
+//! TDE gives the incremental task model (4.12) ẍᵢ = ẍᵢ,₀ + Jᵢ M̄⁻¹ Δτ and the joint model (4.16)
+//! q̈ = q̈₀ + M̄⁻¹ Δτ, discretized as (4.13)–(4.18) with Jᵢ held at its value at time k over the
+//! horizon (Remark 22). Level i solves Problem i (4.31)/(4.33): the stage cost (4.30)
+//! ‖e(xᵢ,k+j+1)‖²_Qᵢ + ‖Δτ_k+j‖²_Rᵢ with the target-dynamics error (4.28)
+//! e = ẍ̃ + K_V ẋ̃ + K_P x̃, joint position and velocity limits on the predicted joint states
+//! (4.31d–e), torque limits on τ₀ + ΣΔτ (4.31f), and for i ≥ 2 the priority equalities (4.33g)
+//! J_p M̄⁻¹ Δτ*_p = J_p M̄⁻¹ Δτ_i for every higher level p and every step of the horizon. The
+//! levels are solved in order and the last level's first input is applied, τ = τ₀ + Δτ*_r,k|k.
+//! No Jacobian is inverted, and every Hessian is positive definite (Lemma 10): R ≻ 0 on the
+//! torque increments.
+//!
+//! # The QPs actually solved
+//!
+//! As in [`crate::impc`], the variables are the absolute torques U_j = τ₀ + Σ_{s≤j}Δτ_s, time-major
+//! (`x[j·n + a]` is joint a at step j), so (4.31f) are simple bounds. In these variables (4.33g)
+//! reads J_p M̄⁻¹ U_j = J_p M̄⁻¹ U*_j (the sums telescope). Its right-hand side is taken from the
+//! solution of level i−1, which satisfies every higher level's equalities itself: the same
+//! constraint set, but exactly consistent when, at a singular configuration, the rows of different
+//! levels become linearly dependent (the QP solver then keeps only independent rows, with no
+//! special case here).
+//!
+//! Predictions (with ẍ(k) = (ẋ(k) − ẋ(k−1))/T_s, which makes the x and ẋ rows of (4.13)
+//! agree): ẍ_{j+1} = ẍ₀ + G(U_j − τ₀), ẋ_{j+1} = ẋ_j + T_s ẍ_{j+1}, x_{j+1} = x_j + T_s ẋ_j with
+//! G = J M̄⁻¹, so that e_{j+1} = c_j + Σ_{s≤j} w(j, s) G U_s with scalar weights
+//! w(j, j) = 1 + K_V T_s and w(j, s) = K_V T_s + K_P T_s²(j − s) per task row. H, f and the
+//! priority rows change with q every step (the solver refactors in place); the joint-limit rows
+//! are constant. Task coordinates are errors in the chart of [`crate::task`] (x̃ = 0 at the target
+//! of time k, the targets of later steps displaced from it), so orientation tasks need no global
+//! coordinates.
+//!
+//! If Problem i is infeasible (the measured state already beyond a state limit), it is solved
+//! with the state limits softened exactly as in IMPC ([`crate::impc::SoftConstraints`]); torque
+//! limits are never softened. If a QP fails otherwise, the joint torques of the last solved plan
+//! are used, clamped.
+
+use crate::common::{check_positive, check_scalar};
+use crate::error::{ControlError, ControlResult};
+use crate::impc::{QpMode, SoftConstraints};
+use crate::interface::{Controller, Measurement, QpSnapshot, ReferenceSample};
+use crate::task::{TaskState, Tasks};
+use nalgebra::{DMatrix, DVector};
+use std::ops::Range;
+use tdectl_qp::{Settings as QpSettings, Solver, Status};
+
+/// HIMPC parameters (Secs. 4.5.1, 4.6.1).
+#[derive(Clone, Debug)]
+pub struct HimpcConfig {
+    /// The task hierarchy (tasks, levels, K_P, K_V of (4.3)).
+    pub tasks: Tasks,
+    /// M̄ diagonal, one per joint (4.5).
+    pub m_bar: Vec<f64>,
+    /// T_s, s.
+    pub sample_time: f64,
+    /// Prediction horizon N (5; 1 = HIQP).
+    pub horizon: usize,
+    /// Qᵢ = task_weight[i]·I per level (200).
+    pub task_weight: Vec<f64>,
+    /// Rᵢ = input_weight[i]·I per level (10).
+    pub input_weight: Vec<f64>,
+    /// |τ| ≤ torque_limit (4.31f).
+    pub torque_limit: Vec<f64>,
+    /// (lower, upper) joint position limits (4.31d); ±∞ for none.
+    pub position_limit: Vec<(f64, f64)>,
+    /// |q̇| ≤ velocity_limit (4.31e); +∞ for none.
+    pub velocity_limit: Vec<f64>,
+    /// Softening used when a level's QP is infeasible.
+    pub soft: SoftConstraints,
+    /// QP settings (iteration cap 500 per level by default).
+    pub qp: QpSettings,
+    /// Name in logs: `himpc`, or `hiqp` for N = 1.
+    pub name: String,
+}
+
+impl HimpcConfig {
+    /// Secs. 4.5.1 / 4.6.1: N = 5, Qᵢ = 200 I, Rᵢ = 10 I on every level.
+    pub fn dissertation(
+        tasks: Tasks,
+        m_bar: Vec<f64>,
+        sample_time: f64,
+        torque_limit: Vec<f64>,
+        position_limit: Vec<(f64, f64)>,
+        velocity_limit: Vec<f64>,
+    ) -> Self {
+        let r = tasks.levels();
+        Self {
+            tasks,
+            m_bar,
+            sample_time,
+            horizon: 5,
+            task_weight: vec![200.0; r],
+            input_weight: vec![10.0; r],
+            torque_limit,
+            position_limit,
+            velocity_limit,
+            soft: SoftConstraints::default(),
+            qp: QpSettings { max_iterations: 500, ..QpSettings::default() },
+            name: "himpc".into(),
+        }
+    }
+
+    /// HIQP: the same with N = 1 (Sec. 4.5.2).
+    pub fn hiqp(mut self) -> Self {
+        self.horizon = 1;
+        self.name = "hiqp".into();
+        self
+    }
+}
+
+/// One level: its QP (hard and softened) and buffers.
+#[derive(Clone, Debug)]
+struct Level {
+    rows: Range<usize>,
+    q_w: f64,
+    r_w: f64,
+    name: String,
+    soft_name: String,
+    /// w(j, s) per task row: [(j·N + s)·m + r].
+    w: Vec<f64>,
+    /// Σ_j w(j, s) w(j, s') per row: [(s·N + s')·m + r].
+    ww: Vec<f64>,
+    h: DMatrix<f64>,
+    f: DVector<f64>,
+    a_eq: DMatrix<f64>,
+    b_eq: DVector<f64>,
+    solver: Solver,
+    status: Status,
+    h_soft: DMatrix<f64>,
+    f_soft: DVector<f64>,
+    a_eq_soft: DMatrix<f64>,
+    c_soft: DMatrix<f64>,
+    l_soft: DVector<f64>,
+    u_soft: DVector<f64>,
+    lb_soft: DVector<f64>,
+    ub_soft: DVector<f64>,
+    soft_solver: Solver,
+    soft_status: Option<Status>,
+    /// c_j per row, [j·m + r].
+    c: Vec<f64>,
+    solution: DVector<f64>,
+    mode: QpMode,
+    iterations: usize,
+}
+
+/// The HIMPC (or HIQP) controller.
+#[derive(Clone, Debug)]
+pub struct Himpc {
+    name: String,
+    n: usize,
+    horizon: usize,
+    dt: f64,
+    g_bar: Vec<f64>,
+    limit: Vec<f64>,
+    pos: Vec<(f64, f64)>,
+    vel: Vec<f64>,
+    soft_penalty: f64,
+    tasks: Tasks,
+    state: TaskState,
+    levels: Vec<Level>,
+    /// Joint-limit rows (constant): q̇ at steps 1 … N, then q at steps 2 … N.
+    c: DMatrix<f64>,
+    l: DVector<f64>,
+    u: DVector<f64>,
+    lb: DVector<f64>,
+    ub: DVector<f64>,
+    /// G = J M̄⁻¹ (rows × n).
+    g: DMatrix<f64>,
+    /// Per task row: x̃, ẋ and ẍ at k; ẋ(k−1).
+    x0: DVector<f64>,
+    xd0: DVector<f64>,
+    xdd0: DVector<f64>,
+    xd_prev: DVector<f64>,
+    /// Targets over the horizon, [j·rows + r] for steps k+1 … k+N: displacement, ẋ_d, ẍ_d.
+    ref_x: Vec<f64>,
+    ref_v: Vec<f64>,
+    ref_a: Vec<f64>,
+    /// Joint q̇(k−1).
+    v_prev: Vec<f64>,
+    have_prev: bool,
+    plan: DVector<f64>,
+    plan_age: usize,
+    have_plan: bool,
+    tau: DVector<f64>,
+    gu: DVector<f64>,
+    preview_missing: usize,
+    softened_steps: usize,
+    fallback_steps: usize,
+}
+
+fn parameter(field: &str, value: String, reason: &str) -> ControlError {
+    ControlError::Parameter { field: field.into(), value, reason: reason.into() }
+}
+
+fn qp_error(e: tdectl_qp::InputError) -> ControlError {
+    parameter("himpc.qp", format!("{e:?}"), "the QP solver rejected the problem")
+}
+
+impl Himpc {
+    /// Build; checks every parameter.
+    pub fn new(cfg: HimpcConfig) -> ControlResult<Self> {
+        let n = cfg.tasks.model().nv();
+        let r = cfg.tasks.levels();
+        check_positive("m_bar", &cfg.m_bar, n, false)?;
+        check_scalar("sample_time", cfg.sample_time)?;
+        if cfg.horizon == 0 || cfg.horizon > 50 {
+            return Err(parameter("horizon", cfg.horizon.to_string(), "must be in 1 … 50 (1 = HIQP)"));
+        }
+        check_positive("task_weight", &cfg.task_weight, r, false)?;
+        check_positive("input_weight", &cfg.input_weight, r, false)?;
+        check_positive("torque_limit", &cfg.torque_limit, n, false)?;
+        if cfg.position_limit.len() != n {
+            return Err(parameter(
+                "position_limit",
+                format!("{:?}", cfg.position_limit),
+                "one pair per joint",
+            ));
+        }
+        for (i, &(lo, hi)) in cfg.position_limit.iter().enumerate() {
+            if lo.is_nan() || hi.is_nan() || lo >= hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
+                return Err(parameter(
+                    &format!("position_limit[{i}]"),
+                    format!("({lo}, {hi})"),
+                    "needs lower < upper (±∞ for none)",
+                ));
+            }
+        }
+        if cfg.velocity_limit.len() != n {
+            return Err(parameter("velocity_limit", format!("{:?}", cfg.velocity_limit), "one per joint"));
+        }
+        for (i, &v) in cfg.velocity_limit.iter().enumerate() {
+            if v.is_nan() || v <= 0.0 {
+                return Err(parameter(
+                    &format!("velocity_limit[{i}]"),
+                    v.to_string(),
+                    "must be > 0 (+∞ for none)",
+                ));
+            }
+        }
+        check_scalar("soft.penalty", cfg.soft.penalty)?;
+        check_scalar("soft.weight", cfg.soft.weight)?;
+        let (nh, dt) = (cfg.horizon, cfg.sample_time);
+        let g_bar: Vec<f64> = cfg.m_bar.iter().map(|m| 1.0 / m).collect();
+        let nx = n * nh;
+        // Joint rows: q̇_t = … + T_s ḡ Σ_{s<t} U_s, q_t = … + T_s² ḡ Σ_{s≤t−2} (t−1−s) U_s.
+        let n_vel = n * nh;
+        let n_rows = n_vel + n * (nh - 1);
+        let mut c = DMatrix::zeros(n_rows, nx);
+        for t in 1..=nh {
+            for a in 0..n {
+                for s in 0..t {
+                    c[((t - 1) * n + a, s * n + a)] = dt * g_bar[a];
+                    if t >= 2 && s + 2 <= t {
+                        c[(n_vel + (t - 2) * n + a, s * n + a)] = dt * dt * g_bar[a] * (t - 1 - s) as f64;
+                    }
+                }
+            }
+        }
+        let (mut lb, mut ub) = (DVector::zeros(nx), DVector::zeros(nx));
+        for j in 0..nh {
+            for a in 0..n {
+                lb[j * n + a] = -cfg.torque_limit[a];
+                ub[j * n + a] = cfg.torque_limit[a];
+            }
+        }
+        let (kp, kv) = (cfg.tasks.stiffness().clone(), cfg.tasks.damping().clone());
+        let mut levels = Vec::with_capacity(r);
+        let mut above = 0;
+        for l in 0..r {
+            let rows = cfg.tasks.level_rows(l);
+            let m = rows.len();
+            let mut w = vec![0.0; nh * nh * m];
+            for j in 0..nh {
+                for s in 0..=j {
+                    for (k, row) in rows.clone().enumerate() {
+                        let base = kv[row] * dt + kp[row] * dt * dt * (j - s) as f64;
+                        w[(j * nh + s) * m + k] = if s == j { 1.0 + base } else { base };
+                    }
+                }
+            }
+            let mut ww = vec![0.0; nh * nh * m];
+            for s in 0..nh {
+                for s2 in 0..nh {
+                    for k in 0..m {
+                        ww[(s * nh + s2) * m + k] =
+                            (s.max(s2)..nh).map(|j| w[(j * nh + s) * m + k] * w[(j * nh + s2) * m + k]).sum();
+                    }
+                }
+            }
+            // A placeholder H (R part only, positive definite) sizes the solver; the true H comes
+            // with the first step.
+            let mut h = DMatrix::zeros(nx, nx);
+            add_input_weight(&mut h, cfg.input_weight[l], n, nh);
+            let me = above * nh;
+            let a_eq = DMatrix::zeros(me, nx);
+            let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
+            let ns = 2 * n;
+            let mut h_soft = DMatrix::zeros(nx + ns, nx + ns);
+            h_soft.view_mut((0, 0), (nx, nx)).copy_from(&h);
+            for k in 0..ns {
+                h_soft[(nx + k, nx + k)] = cfg.soft.weight;
+            }
+            let mut c_soft = DMatrix::zeros(2 * n_rows, nx + ns);
+            c_soft.view_mut((0, 0), (n_rows, nx)).copy_from(&c);
+            c_soft.view_mut((n_rows, 0), (n_rows, nx)).copy_from(&c);
+            for row in 0..n_rows {
+                let a = row % n;
+                let slack = if row < n_vel { nx + n + a } else { nx + a };
+                c_soft[(row, slack)] = -1.0;
+                c_soft[(n_rows + row, slack)] = 1.0;
+            }
+            let a_eq_soft = DMatrix::zeros(me, nx + ns);
+            let soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
+            let mut f_soft = DVector::zeros(nx + ns);
+            f_soft.rows_mut(nx, ns).fill(cfg.soft.penalty);
+            let mut lb_soft = DVector::zeros(nx + ns);
+            let mut ub_soft = DVector::from_element(nx + ns, f64::INFINITY);
+            lb_soft.rows_mut(0, nx).copy_from(&lb);
+            ub_soft.rows_mut(0, nx).copy_from(&ub);
+            let name = format!("{}_level{}", cfg.name, l + 1);
+            levels.push(Level {
+                rows,
+                q_w: cfg.task_weight[l],
+                r_w: cfg.input_weight[l],
+                soft_name: format!("{name}_soft"),
+                name,
+                w,
+                ww,
+                h,
+                f: DVector::zeros(nx),
+                a_eq,
+                b_eq: DVector::zeros(me),
+                solver,
+                status: Status::Solved,
+                h_soft,
+                f_soft,
+                a_eq_soft,
+                c_soft,
+                l_soft: DVector::from_element(2 * n_rows, f64::NEG_INFINITY),
+                u_soft: DVector::from_element(2 * n_rows, f64::INFINITY),
+                lb_soft,
+                ub_soft,
+                soft_solver,
+                soft_status: None,
+                c: vec![0.0; nh * m],
+                solution: DVector::zeros(nx),
+                mode: QpMode::Hard,
+                iterations: 0,
+            });
+            above += m;
+        }
+        let rows = cfg.tasks.rows();
+        Ok(Self {
+            name: cfg.name,
+            n,
+            horizon: nh,
+            dt,
+            g_bar,
+            limit: cfg.torque_limit,
+            pos: cfg.position_limit,
+            vel: cfg.velocity_limit,
+            soft_penalty: cfg.soft.penalty,
+            state: cfg.tasks.state(),
+            tasks: cfg.tasks,
+            levels,
+            c,
+            l: DVector::zeros(n_rows),
+            u: DVector::zeros(n_rows),
+            lb,
+            ub,
+            g: DMatrix::zeros(rows, n),
+            x0: DVector::zeros(rows),
+            xd0: DVector::zeros(rows),
+            xdd0: DVector::zeros(rows),
+            xd_prev: DVector::zeros(rows),
+            ref_x: vec![0.0; nh * rows],
+            ref_v: vec![0.0; nh * rows],
+            ref_a: vec![0.0; nh * rows],
+            v_prev: vec![0.0; n],
+            have_prev: false,
+            plan: DVector::zeros(nx),
+            plan_age: 0,
+            have_plan: false,
+            tau: DVector::zeros(n),
+            gu: DVector::zeros(rows),
+            preview_missing: 0,
+            softened_steps: 0,
+            fallback_steps: 0,
+        })
+    }
+
+    /// The task hierarchy.
+    pub fn tasks(&self) -> &Tasks {
+        &self.tasks
+    }
+
+    /// What happened in the last step: the worst over the levels.
+    pub fn mode(&self) -> QpMode {
+        self.levels.iter().map(|l| l.mode).max_by_key(|m| *m as u8).unwrap_or(QpMode::Hard)
+    }
+
+    /// The plan U*_l of level `l` (0-based) from the last step (time-major, N·n).
+    pub fn level_plan(&self, l: usize) -> &DVector<f64> {
+        &self.levels[l].solution
+    }
+
+    /// G = J M̄⁻¹ of the last step (stacked task rows × n).
+    pub fn input_matrix(&self) -> &DMatrix<f64> {
+        &self.g
+    }
+
+    /// Steps since reset in which some level had to be softened.
+    pub fn softened_steps(&self) -> usize {
+        self.softened_steps
+    }
+
+    /// Steps since reset in which some level fell back to the last plan.
+    pub fn fallback_steps(&self) -> usize {
+        self.fallback_steps
+    }
+
+    /// Targets of steps k+1 … k+N from the preview (constant-acceleration extrapolation past its
+    /// end), in the error chart.
+    fn load_targets(&mut self, reference: &ReferenceSample) -> ControlResult<()> {
+        let (rows, nh, dt) = (self.tasks.rows(), self.horizon, self.dt);
+        self.preview_missing = 0;
+        let mut last = 0usize; // last preview step available (0 = none)
+        for j in 0..nh {
+            let span = j * rows..(j + 1) * rows;
+            if let Some(p) = reference.preview.get(j) {
+                let (rx, rv, ra) =
+                    (&mut self.ref_x[span.clone()], &mut self.ref_v[span.clone()], &mut self.ref_a[span]);
+                self.tasks.target_step(reference, p, rx, rv, ra).map_err(|e| match e {
+                    ControlError::Input { reason, .. } => {
+                        ControlError::Input { field: "reference.preview", reason }
+                    }
+                    e => e,
+                })?;
+                last = j + 1;
+            } else {
+                self.preview_missing += 1;
+                // From the last available sample (or the current one): constant acceleration.
+                let h = (j + 1 - last) as f64 * dt;
+                for k in 0..rows {
+                    let (x, v, a) = if last == 0 {
+                        (0.0, self.state.target_velocity[k], self.state.target_acceleration[k])
+                    } else {
+                        let b = (last - 1) * rows + k;
+                        (self.ref_x[b], self.ref_v[b], self.ref_a[b])
+                    };
+                    self.ref_x[j * rows + k] = x + h * v + 0.5 * h * h * a;
+                    self.ref_v[j * rows + k] = v + h * a;
+                    self.ref_a[j * rows + k] = a;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// H, f, A_eq, b_eq of level `l` (the levels above solved).
+    fn form_level(&mut self, l: usize, tau0: &DVector<f64>) -> ControlResult<()> {
+        let (n, nh, dt) = (self.n, self.horizon, self.dt);
+        let rows_total = self.tasks.rows();
+        let kp = self.tasks.stiffness();
+        let kv = self.tasks.damping();
+        let (upper, lower) = self.levels.split_at_mut(l);
+        let lv = &mut lower[0];
+        let m = lv.rows.len();
+        // G τ₀ for this level's rows.
+        for row in lv.rows.clone() {
+            self.gu[row] = (0..n).map(|a| self.g[(row, a)] * tau0[a]).sum();
+        }
+        // c_j: e_{j+1} with U = 0 (α = ẍ₀ − Gτ₀).
+        for j in 0..nh {
+            let t = (j + 1) as f64;
+            for (k, row) in lv.rows.clone().enumerate() {
+                let alpha = self.xdd0[row] - self.gu[row];
+                let b = j * rows_total + row;
+                let acc = alpha - self.ref_a[b];
+                let vel = self.xd0[row] + dt * t * alpha - self.ref_v[b];
+                let pos =
+                    self.x0[row] + dt * t * self.xd0[row] + dt * dt * alpha * (j * (j + 1)) as f64 / 2.0
+                        - self.ref_x[b];
+                lv.c[j * m + k] = acc + kv[row] * vel + kp[row] * pos;
+            }
+        }
+        // H = 2Q Σ Gᵀ diag(ww) G + 2R DᵀD ⊗ I; f = 2Q Gᵀ Σ_j w(j, s) c_j − 2R τ₀ at s = 0.
+        lv.h.fill(0.0);
+        for s in 0..nh {
+            for s2 in s..nh {
+                for a in 0..n {
+                    for b in 0..n {
+                        let mut v = 0.0;
+                        for (k, row) in lv.rows.clone().enumerate() {
+                            v += self.g[(row, a)] * lv.ww[(s * nh + s2) * m + k] * self.g[(row, b)];
+                        }
+                        let v = 2.0 * lv.q_w * v;
+                        lv.h[(s * n + a, s2 * n + b)] = v;
+                        lv.h[(s2 * n + b, s * n + a)] = v;
+                    }
+                }
+            }
+        }
+        add_input_weight(&mut lv.h, lv.r_w, n, nh);
+        for s in 0..nh {
+            for a in 0..n {
+                let mut v = 0.0;
+                for (k, row) in lv.rows.clone().enumerate() {
+                    let mut sum = 0.0;
+                    for j in s..nh {
+                        sum += lv.w[(j * nh + s) * m + k] * lv.c[j * m + k];
+                    }
+                    v += self.g[(row, a)] * sum;
+                }
+                lv.f[s * n + a] = 2.0 * lv.q_w * v;
+            }
+        }
+        for a in 0..n {
+            lv.f[a] -= 2.0 * lv.r_w * tau0[a];
+        }
+        // (4.33g) in U: G_p U_j = G_p U*_{l−1, j} for the rows of every higher level.
+        if let Some(prev) = upper.last() {
+            let above = upper.first().map_or(0, |f| f.rows.start)..lv.rows.start;
+            let ma = above.len();
+            for j in 0..nh {
+                for (k, row) in above.clone().enumerate() {
+                    let eq = j * ma + k;
+                    let mut b = 0.0;
+                    for a in 0..n {
+                        let gv = self.g[(row, a)];
+                        lv.a_eq[(eq, j * n + a)] = gv;
+                        b += gv * prev.solution[j * n + a];
+                    }
+                    lv.b_eq[eq] = b;
+                }
+            }
+        }
+        lv.solver.update(&lv.h, &lv.a_eq, &self.c).map_err(qp_error)?;
+        Ok(())
+    }
+
+    fn solve_level(&mut self, l: usize) -> ControlResult<()> {
+        let nx = self.n * self.horizon;
+        let lv = &mut self.levels[l];
+        let status = lv.solver.solve_with_bounds(&lv.f, &lv.b_eq, &self.l, &self.u, &self.lb, &self.ub);
+        lv.status = status;
+        lv.soft_status = None;
+        lv.iterations = lv.solver.iterations();
+        lv.mode = match status {
+            Status::Solved => {
+                lv.solution.copy_from(lv.solver.x());
+                QpMode::Hard
+            }
+            Status::Infeasible => {
+                lv.solver.reset();
+                let ns = lv.f_soft.len() - nx;
+                lv.h_soft.view_mut((0, 0), (nx, nx)).copy_from(&lv.h);
+                lv.a_eq_soft.view_mut((0, 0), (lv.a_eq.nrows(), nx)).copy_from(&lv.a_eq);
+                lv.soft_solver.update(&lv.h_soft, &lv.a_eq_soft, &lv.c_soft).map_err(qp_error)?;
+                lv.f_soft.rows_mut(0, nx).copy_from(&lv.f);
+                lv.f_soft.rows_mut(nx, ns).fill(self.soft_penalty);
+                let rows = self.l.len();
+                lv.u_soft.rows_mut(0, rows).copy_from(&self.u);
+                lv.l_soft.rows_mut(rows, rows).copy_from(&self.l);
+                let s = lv.soft_solver.solve_with_bounds(
+                    &lv.f_soft,
+                    &lv.b_eq,
+                    &lv.l_soft,
+                    &lv.u_soft,
+                    &lv.lb_soft,
+                    &lv.ub_soft,
+                );
+                lv.soft_status = Some(s);
+                lv.iterations += lv.soft_solver.iterations();
+                if s == Status::Solved {
+                    lv.solution.copy_from(&lv.soft_solver.x().rows(0, nx));
+                    QpMode::Softened
+                } else {
+                    lv.soft_solver.reset();
+                    QpMode::Fallback
+                }
+            }
+            Status::IterationLimit | Status::InvalidInput(_) => {
+                lv.solver.reset();
+                QpMode::Fallback
+            }
+        };
+        Ok(())
+    }
+}
+
+/// H += 2R DᵀD ⊗ I_n (Σ_j ‖U_j − U_{j−1}‖², U_{−1} = τ₀ in f).
+fn add_input_weight(h: &mut DMatrix<f64>, r: f64, n: usize, nh: usize) {
+    for j in 0..nh {
+        for a in 0..n {
+            let i = j * n + a;
+            h[(i, i)] += 2.0 * r * if j + 1 < nh { 2.0 } else { 1.0 };
+            if j + 1 < nh {
+                h[(i, i + n)] -= 2.0 * r;
+                h[(i + n, i)] -= 2.0 * r;
+            }
+        }
+    }
+}
+
+impl Controller for Himpc {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn nv(&self) -> usize {
+        self.n
+    }
+
+    fn reset(&mut self) {
+        for l in self.levels.iter_mut() {
+            l.solver.reset();
+            l.soft_solver.reset();
+            l.status = Status::Solved;
+            l.soft_status = None;
+            l.mode = QpMode::Hard;
+            l.iterations = 0;
+            l.solution.fill(0.0);
+        }
+        self.have_prev = false;
+        self.plan.fill(0.0);
+        self.plan_age = 0;
+        self.have_plan = false;
+        self.tau.fill(0.0);
+        self.preview_missing = 0;
+        self.softened_steps = 0;
+        self.fallback_steps = 0;
+    }
+
+    fn preview(&self) -> usize {
+        self.horizon
+    }
+
+    /// Problems 1 … r (4.31), (4.33); τ = τ₀ + Δτ*_r,k|k.
+    fn step(&mut self, meas: &Measurement, reference: &ReferenceSample) -> ControlResult<&DVector<f64>> {
+        let (n, nh, dt) = (self.n, self.horizon, self.dt);
+        meas.check(n)?;
+        self.tasks.evaluate(meas.q.as_slice(), meas.v.as_slice(), reference, &mut self.state)?;
+        let rows = self.tasks.rows();
+        for r in 0..rows {
+            for a in 0..n {
+                self.g[(r, a)] = self.state.jacobian[(r, a)] * self.g_bar[a];
+            }
+            self.x0[r] = self.state.error[r];
+            self.xd0[r] = self.state.velocity[r];
+            // ẍ(k) as the backward difference of ẋ (consistent with (4.13)); at the first step
+            // J q̈ + J̇q̇ from the measured acceleration.
+            self.xdd0[r] = if self.have_prev {
+                (self.state.velocity[r] - self.xd_prev[r]) / dt
+            } else {
+                (0..n).map(|a| self.state.jacobian[(r, a)] * meas.a[a]).sum::<f64>() + self.state.jdot_qdot[r]
+            };
+        }
+        self.load_targets(reference)?;
+        // Joint-limit bounds: fixed parts of q̇_t and q_t (β = q̈₀ − ḡτ₀).
+        let n_vel = n * nh;
+        for a in 0..n {
+            let qdd0 = if self.have_prev { (meas.v[a] - self.v_prev[a]) / dt } else { meas.a[a] };
+            let beta = qdd0 - self.g_bar[a] * meas.tau_prev[a];
+            for t in 1..=nh {
+                let tf = t as f64;
+                let v_fixed = meas.v[a] + dt * tf * beta;
+                self.l[(t - 1) * n + a] = -self.vel[a] - v_fixed;
+                self.u[(t - 1) * n + a] = self.vel[a] - v_fixed;
+                if t >= 2 {
+                    let q_fixed =
+                        meas.q[a] + dt * tf * meas.v[a] + dt * dt * beta * (t * (t - 1)) as f64 / 2.0;
+                    self.l[n_vel + (t - 2) * n + a] = self.pos[a].0 - q_fixed;
+                    self.u[n_vel + (t - 2) * n + a] = self.pos[a].1 - q_fixed;
+                }
+            }
+        }
+        let (mut softened, mut fallback) = (false, false);
+        for l in 0..self.levels.len() {
+            self.form_level(l, &meas.tau_prev)?;
+            self.solve_level(l)?;
+            match self.levels[l].mode {
+                QpMode::Softened => softened = true,
+                QpMode::Fallback => {
+                    fallback = true;
+                    // No usable plan for the levels below.
+                    for lower in self.levels[l + 1..].iter_mut() {
+                        lower.mode = QpMode::Fallback;
+                        lower.soft_status = None;
+                    }
+                    break;
+                }
+                QpMode::Hard => {}
+            }
+        }
+        self.softened_steps += softened as usize;
+        self.fallback_steps += fallback as usize;
+        // The last level solved in this step gives the command; after a fallback the last plan.
+        if fallback {
+            self.plan_age += 1;
+        } else {
+            let last = self.levels.last().expect("at least one level");
+            self.plan.copy_from(&last.solution);
+            self.plan_age = 0;
+            self.have_plan = true;
+        }
+        let idx = self.plan_age.min(nh - 1);
+        for a in 0..n {
+            let t = if self.have_plan { self.plan[idx * n + a] } else { meas.tau_prev[a] };
+            let t = if t.is_finite() { t } else { 0.0 };
+            self.tau[a] = t.clamp(-self.limit[a], self.limit[a]);
+        }
+        self.xd_prev.copy_from(&self.state.velocity);
+        self.v_prev.copy_from_slice(meas.v.as_slice());
+        self.have_prev = true;
+        Ok(&self.tau)
+    }
+
+    fn diagnostic_names(&self) -> Vec<String> {
+        ["qp_mode", "qp_iterations", "preview_missing"].iter().map(|s| s.to_string()).collect()
+    }
+
+    /// `qp_mode` 0 hard, 1 softened, 2 fallback (worst level); iterations summed over levels.
+    fn diagnostics(&self, out: &mut [f64]) {
+        out[0] = self.mode() as u8 as f64;
+        out[1] = self.levels.iter().map(|l| l.iterations).sum::<usize>() as f64;
+        out[2] = self.preview_missing as f64;
+    }
+
+    fn visit_qps(&self, visit: &mut dyn FnMut(&QpSnapshot<'_>)) {
+        for lv in &self.levels {
+            visit(&QpSnapshot {
+                name: &lv.name,
+                constant_matrices: false,
+                h: &lv.h,
+                f: &lv.f,
+                a_eq: &lv.a_eq,
+                b_eq: &lv.b_eq,
+                c: &self.c,
+                l: &self.l,
+                u: &self.u,
+                lb: &self.lb,
+                ub: &self.ub,
+                x: lv.solver.x(),
+                status: lv.status,
+                iterations: lv.solver.iterations(),
+            });
+            if let Some(status) = lv.soft_status {
+                visit(&QpSnapshot {
+                    name: &lv.soft_name,
+                    constant_matrices: false,
+                    h: &lv.h_soft,
+                    f: &lv.f_soft,
+                    a_eq: &lv.a_eq_soft,
+                    b_eq: &lv.b_eq,
+                    c: &lv.c_soft,
+                    l: &lv.l_soft,
+                    u: &lv.u_soft,
+                    lb: &lv.lb_soft,
+                    ub: &lv.ub_soft,
+                    x: lv.soft_solver.x(),
+                    status,
+                    iterations: lv.soft_solver.iterations(),
+                });
+            }
+        }
+    }
+}
