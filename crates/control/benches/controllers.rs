@@ -1,6 +1,8 @@
 //! One `Controller::step` of each Chapter 2 controller on planar3 (the measurement varies a
 //! little each call, as in a loop), and of IMPC for N = 8, 12, 15, 30, one QP per joint and one
-//! dense QP. `cargo bench -p tdectl-control`; results in BENCHMARKS.md.
+//! dense QP, and of the Ch. 4 task-space baselines OSF, TDEOSF, HQP on planar3 (RT1's tasks) and
+//! iiwa14 (RT4's three levels, at a regular configuration). `cargo bench -p tdectl-control`;
+//! results in BENCHMARKS.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -8,9 +10,13 @@ use tdectl_control::abs::{nominal_model, Abs, AbsConfig};
 use tdectl_control::aismc::{Aismc, AismcConfig};
 use tdectl_control::asmc::{Asmc, AsmcConfig};
 use tdectl_control::computed_torque::{ComputedTorque, ComputedTorqueConfig};
+use tdectl_control::hqp::{Hqp, HqpConfig};
 use tdectl_control::ibs::{Ibs, IbsConfig};
 use tdectl_control::impc::{Impc, ImpcConfig};
-use tdectl_control::{Controller, JointTarget, Measurement, ReferenceSample};
+use tdectl_control::osf::{Osf, OsfConfig};
+use tdectl_control::task::Tasks;
+use tdectl_control::tdeosf::{Tdeosf, TdeosfConfig};
+use tdectl_control::{Controller, JointTarget, Measurement, ReferenceSample, TaskKind, TaskTarget};
 use tdectl_model::robots;
 
 fn bench(c: &mut Criterion) {
@@ -121,9 +127,86 @@ fn bench_impc(c: &mut Criterion) {
     g.finish();
 }
 
+fn task(name: &str, kind: TaskKind, level: usize, x: &[f64]) -> TaskTarget {
+    let m = x.len();
+    TaskTarget {
+        name: name.into(),
+        kind,
+        level,
+        x: nalgebra::DVector::from_column_slice(x),
+        v: nalgebra::DVector::zeros(m),
+        a: nalgebra::DVector::zeros(m),
+    }
+}
+
+/// One step of OSF, TDEOSF and HQP: planar3 near RT1's start, iiwa14 near an RT4-like pose.
+fn bench_task_baselines(c: &mut Criterion) {
+    let d = std::f64::consts::FRAC_PI_2;
+    let planar = (
+        "planar3",
+        vec![
+            task("ee_xy", TaskKind::Position { frame: "ee".into(), axes: vec![0, 1] }, 1, &[0.6, 0.3]),
+            task("q1", TaskKind::Joint { joints: vec![0] }, 2, &[0.0]),
+        ],
+        vec![0.0, d, -d],
+        vec![4.0; 3],
+        vec![0.033; 3],
+    );
+    let iiwa = (
+        "iiwa14",
+        vec![
+            task(
+                "tcp_xyz",
+                TaskKind::Position { frame: "tcp".into(), axes: vec![0, 1, 2] },
+                1,
+                &[0.4, 0.1, 0.9],
+            ),
+            task("tcp_rot", TaskKind::Orientation { frame: "tcp".into() }, 2, &[0.1, 0.2, 0.3]),
+            task("q1", TaskKind::Joint { joints: vec![0] }, 3, &[0.3]),
+        ],
+        vec![0.3, 0.7, -0.4, 1.1, 0.5, -0.6, 0.2],
+        robots::load("iiwa14").unwrap().effort_limits().collect::<Vec<f64>>(),
+        vec![0.1; 7],
+    );
+    let mut g = c.benchmark_group("task_baselines");
+    for (robot, targets, q0, limit, m_bar) in [planar, iiwa] {
+        let model = robots::load(robot).unwrap();
+        let reference = ReferenceSample::tasks(0.0, targets);
+        let (kp, kv): (Vec<f64>, Vec<f64>) =
+            reference.tasks.iter().map(|t| if t.level == 1 { (200.0, 10.0) } else { (50.0, 5.0) }).unzip();
+        let tasks = Tasks::from_reference(&model, &reference, &kp, &kv).unwrap();
+        let nominal = nominal_model(&model).unwrap();
+        let controllers: Vec<Box<dyn Controller>> = vec![
+            Box::new(Osf::new(nominal.clone(), OsfConfig::new(tasks.clone(), limit.clone())).unwrap()),
+            Box::new(Tdeosf::new(TdeosfConfig::new(tasks.clone(), m_bar, limit.clone())).unwrap()),
+            Box::new(Hqp::new(nominal, HqpConfig::new(tasks, limit)).unwrap()),
+        ];
+        let n = model.nv();
+        for mut ctl in controllers {
+            let name = format!("{robot}/{}", ctl.name());
+            let mut meas = Measurement::zeros(n);
+            meas.q.copy_from_slice(&q0);
+            let mut k = 0u64;
+            g.bench_function(&name, |b| {
+                b.iter(|| {
+                    k += 1;
+                    let w = (k % 1000) as f64 * 1e-3;
+                    meas.q[0] = q0[0] + 0.1 * w;
+                    meas.v[1] = 0.2 - w;
+                    meas.a[n - 1] = w;
+                    let tau = ctl.step(black_box(&meas), &reference).unwrap();
+                    meas.tau_prev.copy_from(tau);
+                    black_box(meas.tau_prev[0]);
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = controllers;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(1));
-    targets = bench, bench_impc
+    targets = bench, bench_impc, bench_task_baselines
 }
 criterion_main!(controllers);
