@@ -56,9 +56,9 @@ pub struct HimpcConfig {
     pub sample_time: f64,
     /// Prediction horizon N (5; 1 = HIQP).
     pub horizon: usize,
-    /// Qᵢ = task_weight[i]·I per level (200).
+    /// Qᵢ = `task_weight[i]`·I per level (200).
     pub task_weight: Vec<f64>,
-    /// Rᵢ = input_weight[i]·I per level (10).
+    /// Rᵢ = `input_weight[i]`·I per level (10).
     pub input_weight: Vec<f64>,
     /// |τ| ≤ torque_limit (4.31f).
     pub torque_limit: Vec<f64>,
@@ -72,6 +72,13 @@ pub struct HimpcConfig {
     pub qp: QpSettings,
     /// Name in logs: `himpc`, or `hiqp` for N = 1.
     pub name: String,
+    /// Not in the dissertation: K_V of an extra lowest-priority level e = q̈ + K_V q̇ on every joint
+    /// (None = off, the dissertation's HIMPC). The cost (4.30) acts only on task accelerations and
+    /// torque increments, so a motion in the null space of all task Jacobians keeps whatever
+    /// acceleration TDE last saw; at a singular configuration (iiwa14's start, where A5 ∥ A7)
+    /// that motion exists and drifts. This level damps it without touching any task (it is below
+    /// all of them).
+    pub null_damping: Option<f64>,
 }
 
 impl HimpcConfig {
@@ -98,6 +105,7 @@ impl HimpcConfig {
             soft: SoftConstraints::default(),
             qp: QpSettings { max_iterations: 500, ..QpSettings::default() },
             name: "himpc".into(),
+            null_damping: None,
         }
     }
 
@@ -159,6 +167,10 @@ pub struct Himpc {
     tasks: Tasks,
     state: TaskState,
     levels: Vec<Level>,
+    /// K_P, K_V per row (the tasks', then the null-damping rows).
+    kp: Vec<f64>,
+    kv: Vec<f64>,
+    task_rows: usize,
     /// Joint-limit rows (constant): q̇ at steps 1 … N, then q at steps 2 … N.
     c: DMatrix<f64>,
     l: DVector<f64>,
@@ -202,6 +214,9 @@ impl Himpc {
     pub fn new(cfg: HimpcConfig) -> ControlResult<Self> {
         let n = cfg.tasks.model().nv();
         let r = cfg.tasks.levels();
+        if let Some(d) = cfg.null_damping {
+            check_scalar("null_damping", d)?;
+        }
         check_positive("m_bar", &cfg.m_bar, n, false)?;
         check_scalar("sample_time", cfg.sample_time)?;
         if cfg.horizon == 0 || cfg.horizon > 50 {
@@ -264,11 +279,22 @@ impl Himpc {
                 ub[j * n + a] = cfg.torque_limit[a];
             }
         }
-        let (kp, kv) = (cfg.tasks.stiffness().clone(), cfg.tasks.damping().clone());
-        let mut levels = Vec::with_capacity(r);
+        // Rows: the tasks', then (null damping) one per joint; gains per row.
+        let task_rows = cfg.tasks.rows();
+        let mut kp: Vec<f64> = cfg.tasks.stiffness().iter().copied().collect();
+        let mut kv: Vec<f64> = cfg.tasks.damping().iter().copied().collect();
+        let mut ranges: Vec<Range<usize>> = (0..r).map(|l| cfg.tasks.level_rows(l)).collect();
+        let (mut q_weights, mut r_weights) = (cfg.task_weight.clone(), cfg.input_weight.clone());
+        if let Some(d) = cfg.null_damping {
+            kp.extend(std::iter::repeat(0.0).take(n));
+            kv.extend(std::iter::repeat(d).take(n));
+            ranges.push(task_rows..task_rows + n);
+            q_weights.push(cfg.task_weight[r - 1]);
+            r_weights.push(cfg.input_weight[r - 1]);
+        }
+        let mut levels = Vec::with_capacity(ranges.len());
         let mut above = 0;
-        for l in 0..r {
-            let rows = cfg.tasks.level_rows(l);
+        for (l, rows) in ranges.iter().cloned().enumerate() {
             let m = rows.len();
             let mut w = vec![0.0; nh * nh * m];
             for j in 0..nh {
@@ -291,7 +317,7 @@ impl Himpc {
             // A placeholder H (R part only, positive definite) sizes the solver; the true H comes
             // with the first step.
             let mut h = DMatrix::zeros(nx, nx);
-            add_input_weight(&mut h, cfg.input_weight[l], n, nh);
+            add_input_weight(&mut h, r_weights[l], n, nh);
             let me = above * nh;
             let a_eq = DMatrix::zeros(me, nx);
             let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
@@ -318,11 +344,15 @@ impl Himpc {
             let mut ub_soft = DVector::from_element(nx + ns, f64::INFINITY);
             lb_soft.rows_mut(0, nx).copy_from(&lb);
             ub_soft.rows_mut(0, nx).copy_from(&ub);
-            let name = format!("{}_level{}", cfg.name, l + 1);
+            let name = if l < r {
+                format!("{}_level{}", cfg.name, l + 1)
+            } else {
+                format!("{}_null_damping", cfg.name)
+            };
             levels.push(Level {
                 rows,
-                q_w: cfg.task_weight[l],
-                r_w: cfg.input_weight[l],
+                q_w: q_weights[l],
+                r_w: r_weights[l],
                 soft_name: format!("{name}_soft"),
                 name,
                 w,
@@ -350,8 +380,11 @@ impl Himpc {
             });
             above += m;
         }
-        let rows = cfg.tasks.rows();
+        let rows = kp.len();
         Ok(Self {
+            kp,
+            kv,
+            task_rows,
             name: cfg.name,
             n,
             horizon: nh,
@@ -405,7 +438,7 @@ impl Himpc {
         &self.levels[l].solution
     }
 
-    /// G = J M̄⁻¹ of the last step (stacked task rows × n).
+    /// G = J M̄⁻¹ of the last step (stacked task rows, then the null-damping rows, × n).
     pub fn input_matrix(&self) -> &DMatrix<f64> {
         &self.g
     }
@@ -423,11 +456,12 @@ impl Himpc {
     /// Targets of steps k+1 … k+N from the preview (constant-acceleration extrapolation past its
     /// end), in the error chart.
     fn load_targets(&mut self, reference: &ReferenceSample) -> ControlResult<()> {
-        let (rows, nh, dt) = (self.tasks.rows(), self.horizon, self.dt);
+        let (rows, nh, dt) = (self.kp.len(), self.horizon, self.dt);
+        let task_rows = self.task_rows;
         self.preview_missing = 0;
         let mut last = 0usize; // last preview step available (0 = none)
         for j in 0..nh {
-            let span = j * rows..(j + 1) * rows;
+            let span = j * rows..j * rows + task_rows;
             if let Some(p) = reference.preview.get(j) {
                 let (rx, rv, ra) =
                     (&mut self.ref_x[span.clone()], &mut self.ref_v[span.clone()], &mut self.ref_a[span]);
@@ -442,7 +476,7 @@ impl Himpc {
                 self.preview_missing += 1;
                 // From the last available sample (or the current one): constant acceleration.
                 let h = (j + 1 - last) as f64 * dt;
-                for k in 0..rows {
+                for k in 0..task_rows {
                     let (x, v, a) = if last == 0 {
                         (0.0, self.state.target_velocity[k], self.state.target_acceleration[k])
                     } else {
@@ -461,9 +495,8 @@ impl Himpc {
     /// H, f, A_eq, b_eq of level `l` (the levels above solved).
     fn form_level(&mut self, l: usize, tau0: &DVector<f64>) -> ControlResult<()> {
         let (n, nh, dt) = (self.n, self.horizon, self.dt);
-        let rows_total = self.tasks.rows();
-        let kp = self.tasks.stiffness();
-        let kv = self.tasks.damping();
+        let rows_total = self.kp.len();
+        let (kp, kv) = (&self.kp, &self.kv);
         let (upper, lower) = self.levels.split_at_mut(l);
         let lv = &mut lower[0];
         let m = lv.rows.len();
@@ -642,7 +675,7 @@ impl Controller for Himpc {
         let (n, nh, dt) = (self.n, self.horizon, self.dt);
         meas.check(n)?;
         self.tasks.evaluate(meas.q.as_slice(), meas.v.as_slice(), reference, &mut self.state)?;
-        let rows = self.tasks.rows();
+        let rows = self.task_rows;
         for r in 0..rows {
             for a in 0..n {
                 self.g[(r, a)] = self.state.jacobian[(r, a)] * self.g_bar[a];
@@ -656,6 +689,15 @@ impl Controller for Himpc {
             } else {
                 (0..n).map(|a| self.state.jacobian[(r, a)] * meas.a[a]).sum::<f64>() + self.state.jdot_qdot[r]
             };
+        }
+        // Null-damping rows: J = I, x̃ = 0, ẋ = q̇ (target at rest), ẍ = q̈₀.
+        for a in 0..self.kp.len() - rows {
+            let r = rows + a;
+            self.g.row_mut(r).fill(0.0);
+            self.g[(r, a)] = self.g_bar[a];
+            self.x0[r] = 0.0;
+            self.xd0[r] = meas.v[a];
+            self.xdd0[r] = if self.have_prev { (meas.v[a] - self.v_prev[a]) / dt } else { meas.a[a] };
         }
         self.load_targets(reference)?;
         // Joint-limit bounds: fixed parts of q̇_t and q_t (β = q̈₀ − ḡτ₀).
@@ -711,7 +753,7 @@ impl Controller for Himpc {
             let t = if t.is_finite() { t } else { 0.0 };
             self.tau[a] = t.clamp(-self.limit[a], self.limit[a]);
         }
-        self.xd_prev.copy_from(&self.state.velocity);
+        self.xd_prev.rows_mut(0, rows).copy_from(&self.state.velocity);
         self.v_prev.copy_from_slice(meas.v.as_slice());
         self.have_prev = true;
         Ok(&self.tau)

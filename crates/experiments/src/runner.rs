@@ -9,7 +9,8 @@ use crate::metrics::{ErrorStats, JointCost, QpStats, StepTimes, TaskCost, Violat
 use crate::plot::{plot_panels, plot_xy, Panel, Series};
 use crate::qp_dump::{QpDump, QpWriter};
 use crate::scenario::{
-    AsmcSpec, ControllerSpec, DisturbanceSpec, FrictionSpec, HimpcSpec, LoadedScenario, ScalarOrVec, Scenario,
+    AsmcSpec, ControllerSpec, DisturbanceSpec, FrictionSpec, HimpcSpec, LoadedScenario, ScalarOrVec,
+    Scenario, TaskBaselineSpec,
 };
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -19,10 +20,13 @@ use tdectl_control::aismc::{Aismc, AismcConfig, Barrier};
 use tdectl_control::asmc::{Asmc, AsmcConfig};
 use tdectl_control::computed_torque::{ComputedTorque, ComputedTorqueConfig};
 use tdectl_control::himpc::{Himpc, HimpcConfig};
+use tdectl_control::hqp::{Hqp, HqpConfig};
 use tdectl_control::ibs::{Ibs, IbsConfig, TdcConfig};
 use tdectl_control::impc::{Impc, ImpcConfig, SoftConstraints};
+use tdectl_control::osf::{Osf, OsfConfig};
 use tdectl_control::pd::{Pd, PdConfig};
 use tdectl_control::task::Tasks;
+use tdectl_control::tdeosf::{Tdeosf, TdeosfConfig};
 use tdectl_control::{Controller, TaskKind};
 use tdectl_model::spatial::{rotation_exp, rotation_log, Vec3};
 use tdectl_model::{forward_kinematics, frame_placement, robots, Data, FrameId, Model, Payload};
@@ -492,9 +496,65 @@ fn himpc(
             weight: spec.soft_weight.unwrap_or(d.soft.weight),
         },
         qp: tdectl_qp::Settings { max_iterations: spec.max_iterations.unwrap_or(500), ..d.qp },
+        null_damping: spec.null_damping,
         ..d
     };
     Ok(Box::new(Himpc::new(cfg)?))
+}
+
+/// The model a model-based baseline is given: the nominal one (default) or the plant's.
+fn baseline_model(which: &Option<String>, model: &Model) -> ExperimentResult<Model> {
+    match which.as_deref() {
+        None | Some("nominal") => Ok(nominal_model(model)?),
+        Some("exact") => Ok(model.clone()),
+        Some(other) => Err(ExperimentError::Scenario {
+            key: "controller.model".into(),
+            value: format!("\"{other}\""),
+            reason: "expected \"nominal\" or \"exact\"".into(),
+        }),
+    }
+}
+
+fn task_baseline(
+    kind: &str,
+    spec: &TaskBaselineSpec,
+    s: &Scenario,
+    model: &Model,
+    limits: &Limits,
+    template: &tdectl_control::ReferenceSample,
+) -> ExperimentResult<Box<dyn Controller>> {
+    let n = model.nv();
+    let tasks = task_hierarchy(model, template, &spec.stiffness, &spec.damping)?;
+    let torque = limits.2.clone();
+    Ok(match kind {
+        "osf" => {
+            let d = OsfConfig::new(tasks, torque);
+            let cfg = OsfConfig {
+                singular_tolerance: spec.singular_tolerance.unwrap_or(d.singular_tolerance),
+                null_damping: spec.null_damping.unwrap_or(d.null_damping),
+                ..d
+            };
+            Box::new(Osf::new(baseline_model(&spec.model, model)?, cfg)?)
+        }
+        "tdeosf" => {
+            let d = TdeosfConfig::new(tasks, m_bar_ch4(&spec.m_bar, s, n)?, torque);
+            let cfg = TdeosfConfig {
+                singular_tolerance: spec.singular_tolerance.unwrap_or(d.singular_tolerance),
+                null_damping: spec.null_damping.unwrap_or(d.null_damping),
+                ..d
+            };
+            Box::new(Tdeosf::new(cfg)?)
+        }
+        _ => {
+            let d = HqpConfig::new(tasks, torque);
+            let cfg = HqpConfig {
+                singular_tolerance: spec.singular_tolerance.unwrap_or(d.singular_tolerance),
+                regularization: spec.regularization.unwrap_or(d.regularization),
+                ..d
+            };
+            Box::new(Hqp::new(baseline_model(&spec.model, model)?, cfg)?)
+        }
+    })
 }
 
 fn controller(
@@ -508,6 +568,9 @@ fn controller(
     Ok(match &s.controller {
         ControllerSpec::Himpc(spec) => himpc(spec, s, model, limits, template, false)?,
         ControllerSpec::Hiqp(spec) => himpc(spec, s, model, limits, template, true)?,
+        ControllerSpec::Osf(spec) => task_baseline("osf", spec, s, model, limits, template)?,
+        ControllerSpec::Tdeosf(spec) => task_baseline("tdeosf", spec, s, model, limits, template)?,
+        ControllerSpec::Hqp(spec) => task_baseline("hqp", spec, s, model, limits, template)?,
         ControllerSpec::Asmc(spec) => asmc(spec, AsmcConfig::chapter2(torque_limit.to_vec()), s, n)?,
         ControllerSpec::Tsmc(spec) => asmc(spec, AsmcConfig::chapter3(torque_limit.to_vec()), s, n)?,
         ControllerSpec::Abs { k1, k2, gamma } => {
@@ -694,7 +757,22 @@ pub(crate) fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
         friction: friction(s, &model)?,
         saturate: s.plant.saturate,
     };
-    let plant = Plant::new(model.clone(), plant_settings, &q0)?;
+    let mut plant = Plant::new(model.clone(), plant_settings, &q0)?;
+    match s.plant.initial_torque.as_deref() {
+        None | Some("zero") => {}
+        Some("gravity") => {
+            let mut data = Data::new(&model);
+            let g = tdectl_model::gravity_torque(&model, &mut data, &q0)?.clone_owned();
+            plant.set_initial_torque(g.as_slice())?;
+        }
+        Some(other) => {
+            return Err(ExperimentError::Scenario {
+                key: "plant.initial_torque".into(),
+                value: format!("\"{other}\""),
+                reason: "expected \"zero\" or \"gravity\"".into(),
+            })
+        }
+    }
     let limits = limits(s, &model)?;
     let template = reference.template();
     let ctrl = controller(s, &model, &limits, &template)?;
@@ -722,6 +800,9 @@ pub(crate) fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
         // The controller's gains if it tracks the tasks through (4.3), else Tables 4.1 / 4.5.
         let (kp, kd) = match &s.controller {
             ControllerSpec::Himpc(h) | ControllerSpec::Hiqp(h) => (h.stiffness.clone(), h.damping.clone()),
+            ControllerSpec::Osf(b) | ControllerSpec::Tdeosf(b) | ControllerSpec::Hqp(b) => {
+                (b.stiffness.clone(), b.damping.clone())
+            }
             _ => (None, None),
         };
         Some(task_hierarchy(&model, &template, &kp, &kd)?)

@@ -76,6 +76,10 @@ pub struct PlantSpec {
     /// Gravity vector, m/s² (default [0, 0, −9.81]).
     #[serde(default)]
     pub gravity: Option<[f64; 3]>,
+    /// Torque applied before t = 0: `"zero"` (default; the arm is released at q0) or
+    /// `"gravity"` (held at rest at q0 by g(q0), as by a previous controller).
+    #[serde(default)]
+    pub initial_torque: Option<String>,
 }
 
 impl Default for PlantSpec {
@@ -87,6 +91,7 @@ impl Default for PlantSpec {
             payload: vec![],
             disturbance: vec![],
             gravity: None,
+            initial_torque: None,
         }
     }
 }
@@ -465,6 +470,12 @@ pub enum ControllerSpec {
     Himpc(HimpcSpec),
     /// HIQP: HIMPC with N = 1 (Sec. 4.5.2).
     Hiqp(HimpcSpec),
+    /// OSF: operational-space control with null-space projections on the nominal model ([150] style).
+    Osf(TaskBaselineSpec),
+    /// TDEOSF: the same with M̄ and TDE ([145] style).
+    Tdeosf(TaskBaselineSpec),
+    /// HQP: model-based hierarchical QPs with Cartesian-force costs ([61] style).
+    Hqp(TaskBaselineSpec),
     /// Computed torque on the nominal model (not in the dissertation).
     ComputedTorque {
         /// K_P (64).
@@ -511,6 +522,36 @@ pub struct HimpcSpec {
     /// QP iteration cap per level (500).
     #[serde(default)]
     pub max_iterations: Option<usize>,
+    /// Not in the dissertation: K_V of an extra lowest level damping every joint (off).
+    #[serde(default)]
+    pub null_damping: Option<f64>,
+}
+
+/// Parameters of the task-space baselines OSF, TDEOSF, HQP (omitted: their defaults).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskBaselineSpec {
+    /// K_P per task (Tables 4.1 / 4.5: 200 for the first task, 50 for the others).
+    #[serde(default)]
+    pub stiffness: Option<ScalarOrVec>,
+    /// K_V per task (10, then 5).
+    #[serde(default)]
+    pub damping: Option<ScalarOrVec>,
+    /// TDEOSF's M̄ (the dissertation's, as for HIMPC).
+    #[serde(default)]
+    pub m_bar: Option<ScalarOrVec>,
+    /// Relative eigenvalue floor below which an inverted matrix counts as singular (1e-4).
+    #[serde(default)]
+    pub singular_tolerance: Option<f64>,
+    /// OSF/TDEOSF joint damping in the remaining null space, 1/s (10).
+    #[serde(default)]
+    pub null_damping: Option<f64>,
+    /// HQP's ε (1e-6).
+    #[serde(default)]
+    pub regularization: Option<f64>,
+    /// `"nominal"` (DESIGN.md's identified model, default) or `"exact"` for OSF and HQP.
+    #[serde(default)]
+    pub model: Option<String>,
 }
 
 /// Parameters of ASMC/TSMC (omitted: the chapter's values).

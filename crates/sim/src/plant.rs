@@ -153,6 +153,15 @@ impl Plant {
         })
     }
 
+    /// The torque that was applied before the first step (what the first measurement reports as
+    /// τ₀): zero for a plant switched on at `q0`, g(q0) for an arm held at rest there by its
+    /// previous controller or brakes.
+    pub fn set_initial_torque(&mut self, tau: &[f64]) -> SimResult<()> {
+        check_vector("initial_torque", tau, self.model.nv())?;
+        self.tau.copy_from_slice(tau);
+        Ok(())
+    }
+
     /// Set position and velocity (time unchanged).
     pub fn set_state(&mut self, q: &[f64], v: &[f64]) -> SimResult<()> {
         let n = self.model.nv();
