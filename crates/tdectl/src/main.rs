@@ -8,6 +8,7 @@ mod demo;
 mod inspect;
 mod run;
 mod sweep;
+mod table44;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -34,6 +35,8 @@ enum Command {
     Bench(bench::Args),
     /// Overlay the same log columns of several runs in one PNG.
     Compare(compare::Args),
+    /// Table 4.4 (properties of OSF, TDEOSF, HQP, HIMPC) computed from Chapter 4 runs.
+    Table44(table44::Args),
 }
 
 /// An error for the user, with the exit code it maps to.
@@ -73,6 +76,7 @@ fn main() -> ExitCode {
         Command::Run(a) => run::run(&a),
         Command::Sweep(a) => sweep::run(&a),
         Command::Compare(a) => compare::run(&a),
+        Command::Table44(a) => table44::run(&a),
         Command::Bench(a) => bench::run(&a),
     };
     match result {
