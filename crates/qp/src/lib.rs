@@ -457,38 +457,44 @@ impl Solver {
                 }
             }
         }
-        // Cholesky by hand, to name the failing pivot and reject near-singular H.
+        // Cholesky by hand (left-looking, column-oriented), to name the failing pivot and reject
+        // a near-singular H.
         let l = &mut self.l;
         l.fill(0.0);
         for j in 0..n {
-            let mut d = h[(j, j)];
-            for k in 0..j {
-                d -= l[(j, k)] * l[(j, k)];
+            for i in j..n {
+                l[(i, j)] = 0.5 * (h[(i, j)] + h[(j, i)]);
             }
+            for k in 0..j {
+                let ljk = l[(j, k)];
+                if ljk != 0.0 {
+                    let (left, mut right) = l.columns_range_pair_mut(k, j);
+                    right.rows_mut(j, n - j).axpy(-ljk, &left.rows(j, n - j), 1.0);
+                }
+            }
+            let d = l[(j, j)];
             if !(d > 1e-14 * hmax.max(f64::MIN_POSITIVE)) {
                 return Err(InputError::NotPositiveDefinite { row: j });
             }
             let d = d.sqrt();
             l[(j, j)] = d;
             for i in j + 1..n {
-                let mut s = 0.5 * (h[(i, j)] + h[(j, i)]);
-                for k in 0..j {
-                    s -= l[(i, k)] * l[(j, k)];
-                }
-                l[(i, j)] = s / d;
+                l[(i, j)] /= d;
             }
         }
         let mtot = self.me + self.mc;
-        // Bound columns L⁻¹eᵢ (forward substitution from row i), once.
+        // Bound columns L⁻¹eᵢ (zero above row i), column-oriented forward substitution.
         for i in 0..n {
             let k = mtot + i;
-            self.mt[(i, k)] = 1.0 / self.l[(i, i)];
-            for r in i + 1..n {
-                let mut t = 0.0;
-                for j in i..r {
-                    t -= self.l[(r, j)] * self.mt[(j, k)];
+            self.mt.column_mut(k).fill(0.0);
+            self.mt[(i, k)] = 1.0;
+            for j in i..n {
+                let x = self.mt[(j, k)] / self.l[(j, j)];
+                self.mt[(j, k)] = x;
+                if x != 0.0 && j + 1 < n {
+                    let mut col = self.mt.column_mut(k);
+                    col.rows_mut(j + 1, n - j - 1).axpy(-x, &self.l.column(j).rows(j + 1, n - j - 1), 1.0);
                 }
-                self.mt[(r, k)] = t / self.l[(r, r)];
             }
             self.row_norm2[k] = self.mt.column(k).rows(i, n - i).norm_squared();
         }
@@ -506,25 +512,37 @@ impl Solver {
         self.load_rows()
     }
 
-    /// Columns of mt = L⁻¹ (row k)ᵀ for the rows of Aₑ and C.
+    /// Columns of mt = L⁻¹ (row k)ᵀ for the rows of Aₑ and C. A sparse row is a combination of
+    /// the bound columns L⁻¹eⱼ (nnz·n flops); a dense one takes a forward substitution (n²/2).
     fn load_rows(&mut self) -> Result<(), InputError> {
         let (n, mtot) = (self.n, self.me + self.mc);
-        self.mt.columns_mut(0, mtot).tr_copy_from(&self.rows);
-        // One forward substitution for all rows (column-oriented, no allocation).
-        let mut cols = self.mt.columns_mut(0, mtot);
-        for i in 0..n {
-            let d = self.l[(i, i)];
-            for k in 0..mtot {
-                let x = cols[(i, k)] / d;
-                cols[(i, k)] = x;
-                if x != 0.0 {
-                    let lcol = self.l.column(i);
-                    let mut ck = cols.column_mut(k);
-                    ck.rows_mut(i + 1, n - i - 1).axpy(-x, &lcol.rows(i + 1, n - i - 1), 1.0);
+        for k in 0..mtot {
+            let nnz = (0..n).filter(|&j| self.rows[(k, j)] != 0.0).count();
+            if 2 * nnz < n {
+                let (rows_part, bound_part) = self.mt.columns_range_pair_mut(k, mtot..mtot + n);
+                let mut col = rows_part;
+                col.fill(0.0);
+                for j in 0..n {
+                    let c = self.rows[(k, j)];
+                    if c != 0.0 {
+                        // L⁻¹eⱼ vanishes above row j.
+                        col.rows_mut(j, n - j).axpy(c, &bound_part.column(j).rows(j, n - j), 1.0);
+                    }
+                }
+            } else {
+                for j in 0..n {
+                    self.mt[(j, k)] = self.rows[(k, j)];
+                }
+                for i in 0..n {
+                    let x = self.mt[(i, k)] / self.l[(i, i)];
+                    self.mt[(i, k)] = x;
+                    if x != 0.0 {
+                        for r in i + 1..n {
+                            self.mt[(r, k)] -= x * self.l[(r, i)];
+                        }
+                    }
                 }
             }
-        }
-        for k in 0..mtot {
             self.row_norm2[k] = self.mt.column(k).norm_squared();
         }
         self.factor_valid = false;
