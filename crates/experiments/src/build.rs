@@ -86,9 +86,12 @@ pub fn build_reference(
             robot_must_be(model, "rt3", "planar3", 3)?;
             Box::new(Rt3::new()?)
         }
-        ReferenceSpec::Rt4 => {
+        ReferenceSpec::Rt4 { levels } => {
             robot_must_be(model, "rt4", "iiwa14", 7)?;
-            Box::new(Rt4::new()?)
+            match levels {
+                None => Box::new(Rt4::new()?),
+                Some(l) => Box::new(tdectl_sim::reference::UpToLevel::new(Box::new(Rt4::new()?), *l)?),
+            }
         }
     };
     if reference.template().joint.is_some() {
@@ -121,7 +124,7 @@ pub fn initial_configuration(
         (None, ReferenceSpec::Rt1) => PlanarCircleParams::rt1().q0.to_vec(),
         (None, ReferenceSpec::Rt2) => PlanarCircleParams::rt2().q0.to_vec(),
         (None, ReferenceSpec::Rt3) => vec![0.0; 3],
-        (None, ReferenceSpec::Rt4) => Rt4Params::default().q0.to_vec(),
+        (None, ReferenceSpec::Rt4 { .. }) => Rt4Params::default().q0.to_vec(),
         (None, _) => {
             let mut sample = reference.template();
             reference.sample(0.0, &mut sample);

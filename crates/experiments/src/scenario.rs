@@ -341,7 +341,11 @@ pub enum ReferenceSpec {
     /// RT3 (planar3): two tangent circles through the straight arm.
     Rt3,
     /// RT4 (iiwa14): TCP circle, orientation hold, q1 sweep.
-    Rt4,
+    Rt4 {
+        /// Keep only levels 1 … `levels` (all three by default): for analysis.
+        #[serde(default)]
+        levels: Option<usize>,
+    },
 }
 
 /// The controller and its parameters. Omitted parameters take the dissertation's values

@@ -42,6 +42,59 @@ pub trait Reference: Send + Sync {
     fn describe(&self) -> String;
 }
 
+/// The tasks of another reference down to a priority level (level 1 … `level`): to study a
+/// hierarchy with its lower levels removed. `sample` allocates nothing (a scratch sample of the
+/// full reference is kept behind a mutex).
+pub struct UpToLevel {
+    inner: Box<dyn Reference>,
+    level: usize,
+    scratch: std::sync::Mutex<ReferenceSample>,
+}
+
+impl UpToLevel {
+    /// Keep the tasks of `inner` with level ≤ `level` (≥ 1).
+    pub fn new(inner: Box<dyn Reference>, level: usize) -> ReferenceResult<Self> {
+        let full = inner.template();
+        let kept = full.tasks.iter().filter(|t| t.level <= level).count();
+        if level == 0 || kept == 0 {
+            return Err(param("levels".to_string(), level as f64, "keep at least level 1".to_string()));
+        }
+        Ok(Self { inner, level, scratch: std::sync::Mutex::new(full) })
+    }
+}
+
+impl Reference for UpToLevel {
+    fn template(&self) -> ReferenceSample {
+        let mut t = self.inner.template();
+        t.tasks.retain(|k| k.level <= self.level);
+        t
+    }
+
+    fn sample(&self, t: f64, out: &mut ReferenceSample) {
+        let mut full = match self.scratch.lock() {
+            Ok(g) => g,
+            Err(poisoned) => poisoned.into_inner(),
+        };
+        self.inner.sample(t, &mut full);
+        if out.tasks.len() != full.tasks.iter().filter(|k| k.level <= self.level).count() {
+            let preview = std::mem::take(&mut out.preview);
+            *out = self.template();
+            out.preview = preview;
+        }
+        out.time = t;
+        out.joint = None;
+        for (o, f) in out.tasks.iter_mut().zip(full.tasks.iter().filter(|k| k.level <= self.level)) {
+            o.x.copy_from(&f.x);
+            o.v.copy_from(&f.v);
+            o.a.copy_from(&f.a);
+        }
+    }
+
+    fn describe(&self) -> String {
+        format!("{} (levels 1 … {})", self.inner.describe(), self.level)
+    }
+}
+
 /// Errors from building or checking a reference: each names the field (or line and column) and
 /// the value.
 #[derive(Debug, thiserror::Error)]
