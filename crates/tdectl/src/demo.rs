@@ -31,7 +31,7 @@ pub struct Args {
     /// Skip the example closed-loop runs and the Chapter 2 table.
     #[arg(long)]
     no_runs: bool,
-    /// Skip the Chapter 2 and 3 tables (23 runs of 30 s).
+    /// Skip the Chapter 2–4 tables (43 runs).
     #[arg(long)]
     no_table: bool,
 }
@@ -90,6 +90,44 @@ const CHAPTER_3: [(&str, &str); 7] = [
 /// Table 3.2 (10⁻² deg) [joint][TDC, TSMC, IMPC] and the costs (3.63) of Sec. 3.4.2.
 const TABLE_3_2_DISSERTATION: [[f64; 3]; 3] = [[2.38, 1.36, 1.17], [1.50, 1.16, 0.68], [8.56, 3.05, 3.93]];
 const COST_3_63_DISSERTATION: [f64; 3] = [16.2475, 16.1185, 3.3716];
+
+/// Table 4.3 (RT1 RMSE) of the dissertation: [x (m), y (m), q1 (deg)] for OSF, TDEOSF, HQP, HIMPC.
+const TABLE_4_3_DISSERTATION: [[f64; 3]; 4] = [
+    [3.81e-3, 2.78e-3, 0.36],
+    [9.58e-5, 8.89e-5, 8.02e-3],
+    [3.11e-3, 2.39e-3, 1.05],
+    [9.09e-5, 9.43e-5, 2.07e-2],
+];
+
+fn print_chapter_4(props: &[crate::table44::Property], runs: &[(String, Summary)]) {
+    println!("== Table 4.3 in simulation: RT1 (planar3), RMSE, simulation (dissertation)");
+    println!("   {:<8} {:>24} {:>24} {:>22}", "", "x_EE (m)", "y_EE (m)", "q1 (deg)");
+    for (i, c) in ["osf", "tdeosf", "hqp", "himpc"].iter().enumerate() {
+        let Some((_, s)) = runs.iter().find(|(n, _)| *n == format!("ch4-rt1-{c}")) else { continue };
+        let d = TABLE_4_3_DISSERTATION[i];
+        let q1 = s.rms.get(2).copied().unwrap_or(f64::NAN).to_degrees();
+        println!(
+            "   {:<8} {:>11.2e} ({:>9.2e}) {:>11.2e} ({:>9.2e}) {:>9.3} ({:>9.3})",
+            c.to_uppercase(),
+            s.rms[0],
+            d[0],
+            s.rms[1],
+            d[1],
+            q1,
+            d[2]
+        );
+    }
+    for rt in ["rt2", "rt3", "rt4"] {
+        let line: Vec<String> = ["osf", "tdeosf", "hqp", "himpc"]
+            .iter()
+            .filter_map(|c| runs.iter().find(|(n, _)| *n == format!("ch4-{rt}-{c}")))
+            .map(|(n, s)| format!("{}: {}", n.trim_start_matches("ch4-"), s.status))
+            .collect();
+        println!("   {}", line.join("; "));
+    }
+    crate::table44::print(props);
+    println!("   (docs/results-ch4.md explains every difference, and what HIMPC does on RT4)\n");
+}
 
 /// Chapter 3's runs, in `CHAPTER_3` order.
 fn chapter_3(out: &Path) -> Result<Vec<Summary>, CliError> {
@@ -318,6 +356,11 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let runs = if args.no_runs { Vec::new() } else { example_runs(&args.out)? };
     let table = if args.no_runs || args.no_table { None } else { Some(table_2_1(&args.out.join("ch2"))?) };
     let ch3 = if args.no_runs || args.no_table { None } else { Some(chapter_3(&args.out.join("ch3"))?) };
+    let ch4 = if args.no_runs || args.no_table {
+        None
+    } else {
+        Some(crate::table44::compute(&args.out.join("ch4"))?)
+    };
     if args.json {
         let runs: Vec<Value> = runs
             .iter()
@@ -332,14 +375,18 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 "runs": runs,
                 "table_2_1_rms_1e-2_deg": table,
                 "chapter_3": ch3,
+                "table_4_4": ch4.as_ref().map(|(p, _)| crate::table44::to_json(p)),
+                "chapter_4": ch4.iter().flat_map(|(_, r)| r.iter().map(|(_, s)| serde_json::to_value(s).expect("summary"))).collect::<Vec<_>>(),
             }))
             .expect("finite")
         );
         return Ok(());
     }
     println!("tdectl demo — until `tdectl reproduce` exists: the robot models, example runs of the");
-    println!("simulator with a PD test controller, and Chapters 2 and 3 (Table 2.1, Table 3.2, Scenarios");
-    println!("1–5) reproduced in simulation beside the dissertation's numbers.\n");
+    println!(
+        "simulator with a PD test controller, and Chapters 2–4 (Table 2.1; Table 3.2 and Scenarios 1–5;"
+    );
+    println!("Tables 4.3 and 4.4) reproduced in simulation beside the dissertation's numbers.\n");
     for r in &reports {
         println!(
             "== {} ({} DoF, tool frame '{}', moving mass {:.2} kg)",
@@ -401,6 +448,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
     if let Some(c) = &ch3 {
         print_chapter_3(c);
+    }
+    if let Some((props, runs)) = &ch4 {
+        print_chapter_4(props, runs);
     }
     Ok(())
 }

@@ -46,6 +46,9 @@ macro_rules! scenarios {
 
 const SCENARIOS: [(&str, &str); 16] = scenarios!("rt1", "rt2", "rt3", "rt4");
 
+/// Every run's summary, by run name.
+pub type Runs = Vec<(String, Summary)>;
+
 /// The property, its value per controller (OSF, TDEOSF, HQP, HIMPC), and the evidence.
 pub struct Property {
     pub name: &'static str,
@@ -66,8 +69,8 @@ fn clamped_steps(dir: &Path) -> usize {
         .unwrap_or(0)
 }
 
-/// Run everything and evaluate the criteria.
-pub fn compute(out: &Path) -> Result<Vec<Property>, CliError> {
+/// Run everything and evaluate the criteria; also returns every run's summary by run name.
+pub fn compute(out: &Path) -> Result<(Vec<Property>, Runs), CliError> {
     let mut jobs: Vec<(String, &str, Vec<String>)> =
         SCENARIOS.iter().map(|(name, text)| (format!("ch4-{name}"), *text, vec![])).collect();
     for c in CONTROLLERS {
@@ -146,7 +149,7 @@ pub fn compute(out: &Path) -> Result<Vec<Property>, CliError> {
             ),
         )
     });
-    Ok(props)
+    Ok((props, runs.into_iter().map(|(n, s, _)| (n, s)).collect()))
 }
 
 /// The dissertation's Table 4.4, for the side-by-side.
@@ -191,7 +194,7 @@ pub fn to_json(props: &[Property]) -> Value {
 }
 
 pub fn run(args: &Args) -> Result<(), CliError> {
-    let props = compute(&args.out)?;
+    let (props, _) = compute(&args.out)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&to_json(&props)).expect("finite"));
     } else {
