@@ -1,8 +1,9 @@
 //! One `Controller::step` of each Chapter 2 controller on planar3 (the measurement varies a
 //! little each call, as in a loop), and of IMPC for N = 8, 12, 15, 30, one QP per joint and one
 //! dense QP, and of the Ch. 4 task-space baselines OSF, TDEOSF, HQP on planar3 (RT1's tasks) and
-//! iiwa14 (RT4's three levels, at a regular configuration). `cargo bench -p tdectl-control`;
-//! results in BENCHMARKS.md.
+//! iiwa14 (RT4's three levels, at a regular configuration), and of HIMPC (HIQP for N = 1) on
+//! planar3 (RT1's two levels; N = 1, 3, 5, 10) and iiwa14 (RT4-like 1, 2, 3 levels at N = 5; 3 levels
+//! at N = 1, 3, 10). `cargo bench -p tdectl-control`; results in BENCHMARKS.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -10,6 +11,7 @@ use tdectl_control::abs::{nominal_model, Abs, AbsConfig};
 use tdectl_control::aismc::{Aismc, AismcConfig};
 use tdectl_control::asmc::{Asmc, AsmcConfig};
 use tdectl_control::computed_torque::{ComputedTorque, ComputedTorqueConfig};
+use tdectl_control::himpc::{Himpc, HimpcConfig};
 use tdectl_control::hqp::{Hqp, HqpConfig};
 use tdectl_control::ibs::{Ibs, IbsConfig};
 use tdectl_control::impc::{Impc, ImpcConfig};
@@ -17,7 +19,8 @@ use tdectl_control::osf::{Osf, OsfConfig};
 use tdectl_control::task::Tasks;
 use tdectl_control::tdeosf::{Tdeosf, TdeosfConfig};
 use tdectl_control::{Controller, JointTarget, Measurement, ReferenceSample, TaskKind, TaskTarget};
-use tdectl_model::robots;
+use tdectl_model::spatial::rotation_log;
+use tdectl_model::{forward_kinematics, frame_placement, robots, Data, Model};
 
 fn bench(c: &mut Criterion) {
     let model = robots::load("planar3").unwrap();
@@ -204,9 +207,248 @@ fn bench_task_baselines(c: &mut Criterion) {
     g.finish();
 }
 
+/// The arm's motion in the HIMPC bench: q(t) = q0 + a·sin(2πt/5 + φⱼ) per joint, and q̇, q̈.
+fn arm_motion(q0: &[f64], t: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let w = 2.0 * std::f64::consts::PI / 5.0;
+    let amp = 0.05;
+    let mut out = (vec![0.0; q0.len()], vec![0.0; q0.len()], vec![0.0; q0.len()]);
+    for (j, &q) in q0.iter().enumerate() {
+        let phase = w * t + 0.7 * j as f64;
+        out.0[j] = q + amp * phase.sin();
+        out.1[j] = amp * w * phase.cos();
+        out.2[j] = -amp * w * w * phase.sin();
+    }
+    out
+}
+
+/// Task targets of `template` at the arm configuration q(t) of [`arm_motion`]: positions and joint
+/// angles from forward kinematics, velocities and accelerations by central differences in time
+/// (orientation: ω from log(R(t + h) R(t − h)ᵀ), its derivative likewise).
+fn task_sample(
+    model: &Model,
+    data: &mut Data,
+    template: &ReferenceSample,
+    q0: &[f64],
+    t: f64,
+) -> ReferenceSample {
+    let h = 1e-4;
+    let mut coords = |t: f64| -> Vec<(Vec<f64>, nalgebra::Matrix3<f64>)> {
+        let (q, _, _) = arm_motion(q0, t);
+        forward_kinematics(model, data, &q).unwrap();
+        template
+            .tasks
+            .iter()
+            .map(|task| match &task.kind {
+                TaskKind::Position { frame, axes } => {
+                    let p = frame_placement(model, data, model.frame_id(frame).unwrap()).unwrap().translation;
+                    (axes.iter().map(|&a| p[a]).collect(), nalgebra::Matrix3::identity())
+                }
+                TaskKind::Orientation { frame } => {
+                    let r = frame_placement(model, data, model.frame_id(frame).unwrap()).unwrap().rotation;
+                    (rotation_log(&r).as_slice().to_vec(), r)
+                }
+                TaskKind::Joint { joints } => {
+                    (joints.iter().map(|&j| q[j]).collect(), nalgebra::Matrix3::identity())
+                }
+            })
+            .collect()
+    };
+    let (before, now, after) = (coords(t - h), coords(t), coords(t + h));
+    let (before2, after2) = (coords(t - 2.0 * h), coords(t + 2.0 * h));
+    let mut tasks = template.tasks.clone();
+    for (i, task) in tasks.iter_mut().enumerate() {
+        task.x = nalgebra::DVector::from_column_slice(&now[i].0);
+        if let TaskKind::Orientation { .. } = task.kind {
+            let omega = |a: &nalgebra::Matrix3<f64>, b: &nalgebra::Matrix3<f64>| {
+                rotation_log(&(a * b.transpose())) / (2.0 * h)
+            };
+            let w_now = omega(&after[i].1, &before[i].1);
+            let w_dot = (omega(&after2[i].1, &now[i].1) - omega(&now[i].1, &before2[i].1)) / (2.0 * h);
+            task.v = nalgebra::DVector::from_column_slice(w_now.as_slice());
+            task.a = nalgebra::DVector::from_column_slice(w_dot.as_slice());
+        } else {
+            let m = task.x.len();
+            task.v = nalgebra::DVector::from_fn(m, |r, _| (after[i].0[r] - before[i].0[r]) / (2.0 * h));
+            task.a = nalgebra::DVector::from_fn(m, |r, _| {
+                (after[i].0[r] - 2.0 * now[i].0[r] + before[i].0[r]) / (h * h)
+            });
+        }
+    }
+    ReferenceSample::tasks(t, tasks)
+}
+
+/// One HIMPC step (HIQP at N = 1): planar3 with RT1's two levels (EE x, y; q1) and iiwa14 with
+/// RT4-like levels (TCP x, y, z; + TCP orientation; + q1) at the regular configuration
+/// q0 = [0.1, 0.9, −0.2, 1.1, 0.3, −0.4, 0.2]. The arm moves a little (0.05 rad sinusoids, see
+/// [`arm_motion`]) and the reference is the same motion 4 ms ahead, so the task errors are small
+/// and non-zero; 1000 precomputed (measurement, reference + N-sample preview) pairs 1 ms apart,
+/// cycled (reset at the wrap), so the warm start sees a moving problem. u(k−1) is the previous
+/// command. Mean QP iterations per step (summed over the levels) go to stderr.
+fn bench_himpc(c: &mut Criterion) {
+    let dt = 1e-3;
+    let lead = 0.004;
+    let d = std::f64::consts::FRAC_PI_2;
+    let planar_tasks = vec![
+        task("ee_xy", TaskKind::Position { frame: "ee".into(), axes: vec![0, 1] }, 1, &[0.0, 0.0]),
+        task("q1", TaskKind::Joint { joints: vec![0] }, 2, &[0.0]),
+    ];
+    let iiwa_tasks = vec![
+        task("tcp_xyz", TaskKind::Position { frame: "tcp".into(), axes: vec![0, 1, 2] }, 1, &[0.0; 3]),
+        task("tcp_rot", TaskKind::Orientation { frame: "tcp".into() }, 2, &[0.0; 3]),
+        task("q1", TaskKind::Joint { joints: vec![0] }, 3, &[0.0]),
+    ];
+    let iiwa_q0 = vec![0.1, 0.9, -0.2, 1.1, 0.3, -0.4, 0.2];
+    let cases = [
+        HimpcCase {
+            robot: "planar3",
+            tasks: &planar_tasks,
+            levels: 2,
+            horizons: vec![1, 3, 5, 10],
+            q0: vec![0.0, d, -d],
+            m_bar: vec![0.033; 3],
+            torque: Some(4.0),
+        },
+        HimpcCase {
+            robot: "iiwa14",
+            tasks: &iiwa_tasks,
+            levels: 1,
+            horizons: vec![5],
+            q0: iiwa_q0.clone(),
+            m_bar: iiwa_m_bar(),
+            torque: None,
+        },
+        HimpcCase {
+            robot: "iiwa14",
+            tasks: &iiwa_tasks,
+            levels: 2,
+            horizons: vec![5],
+            q0: iiwa_q0.clone(),
+            m_bar: iiwa_m_bar(),
+            torque: None,
+        },
+        HimpcCase {
+            robot: "iiwa14",
+            tasks: &iiwa_tasks,
+            levels: 3,
+            horizons: vec![1, 3, 5, 10],
+            q0: iiwa_q0,
+            m_bar: iiwa_m_bar(),
+            torque: None,
+        },
+    ];
+    let mut g = c.benchmark_group("himpc");
+    for HimpcCase { robot, tasks: all_tasks, levels, horizons, q0, m_bar, torque } in cases {
+        let model = robots::load(robot).unwrap();
+        let mut data = Data::new(&model);
+        let n = model.nv();
+        let template =
+            ReferenceSample::tasks(0.0, all_tasks.iter().filter(|t| t.level <= levels).cloned().collect());
+        let (kp, kv): (Vec<f64>, Vec<f64>) =
+            template.tasks.iter().map(|t| if t.level == 1 { (200.0, 10.0) } else { (50.0, 5.0) }).unzip();
+        let tasks = Tasks::from_reference(&model, &template, &kp, &kv).unwrap();
+        let torque_limit = match torque {
+            Some(t) => vec![t; n],
+            None => model.effort_limits().collect(),
+        };
+        for horizon in horizons {
+            let cfg = HimpcConfig {
+                horizon,
+                ..HimpcConfig::dissertation(
+                    tasks.clone(),
+                    m_bar.clone(),
+                    dt,
+                    torque_limit.clone(),
+                    model.position_limits().collect(),
+                    model.velocity_limits().collect(),
+                )
+            };
+            let cfg = if horizon == 1 { cfg.hiqp() } else { cfg };
+            let mut ctl = Himpc::new(cfg).unwrap();
+            let samples: Vec<ReferenceSample> = (0..1000 + horizon)
+                .map(|k| task_sample(&model, &mut data, &template, &q0, k as f64 * dt + lead))
+                .collect();
+            let steps: Vec<(Measurement, ReferenceSample)> = (0..1000)
+                .map(|k| {
+                    let t = k as f64 * dt;
+                    let (q, v, a) = arm_motion(&q0, t);
+                    let mut meas = Measurement::zeros(n);
+                    meas.time = t;
+                    meas.q.copy_from_slice(&q);
+                    meas.v.copy_from_slice(&v);
+                    meas.a.copy_from_slice(&a);
+                    let mut reference = samples[k].clone();
+                    reference.time = t;
+                    reference.preview = samples[k + 1..=k + horizon].to_vec();
+                    for (i, p) in reference.preview.iter_mut().enumerate() {
+                        p.time = t + (i + 1) as f64 * dt;
+                    }
+                    (meas, reference)
+                })
+                .collect();
+            let name = format!("{robot}/levels={levels}/N={horizon}");
+            let mut meas = Measurement::zeros(n);
+            let run = |ctl: &mut Himpc, meas: &mut Measurement, k: usize| -> f64 {
+                let (m, reference) = &steps[k % steps.len()];
+                if k > 0 && k % steps.len() == 0 {
+                    // The cycle jumps back to t = 0: start over as a new run would.
+                    ctl.reset();
+                    meas.tau_prev.fill(0.0);
+                }
+                meas.time = m.time;
+                meas.q.copy_from(&m.q);
+                meas.v.copy_from(&m.v);
+                meas.a.copy_from(&m.a);
+                let tau = ctl.step(black_box(&*meas), reference).unwrap();
+                meas.tau_prev.copy_from(tau);
+                meas.tau_prev[0]
+            };
+            // Iterations over one pass of the cycle (the same problems the timing loop sees).
+            let mut diag = vec![0.0; ctl.diagnostic_names().len()];
+            let (mut iterations, mut peak) = (0.0, 0.0f64);
+            for k in 0..steps.len() {
+                run(&mut ctl, &mut meas, k);
+                ctl.diagnostics(&mut diag);
+                iterations += diag[1];
+                peak = (0..n).map(|a| (meas.tau_prev[a] / torque_limit[a]).abs()).fold(peak, f64::max);
+            }
+            eprintln!(
+                "himpc/{name}: {:.2} QP iterations per step (mean over the cycle), max |τ|/limit {peak:.2}",
+                iterations / steps.len() as f64
+            );
+            ctl.reset();
+            meas.tau_prev.fill(0.0);
+            let mut k = 0usize;
+            g.bench_function(&name, |b| {
+                b.iter(|| {
+                    black_box(run(&mut ctl, &mut meas, k));
+                    k += 1;
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+/// One robot and hierarchy of [`bench_himpc`]: its top `levels` levels, at each horizon.
+struct HimpcCase<'a> {
+    robot: &'static str,
+    tasks: &'a [TaskTarget],
+    levels: usize,
+    horizons: Vec<usize>,
+    q0: Vec<f64>,
+    m_bar: Vec<f64>,
+    /// Torque limit on every joint, or None for the URDF's.
+    torque: Option<f64>,
+}
+
+/// M̄ of Sec. 4.6.1 for iiwa14.
+fn iiwa_m_bar() -> Vec<f64> {
+    vec![0.1, 0.21, 0.033, 0.042, 0.001, 0.001, 0.0003]
+}
+
 criterion_group! {
     name = controllers;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(1));
-    targets = bench, bench_impc, bench_task_baselines
+    targets = bench, bench_impc, bench_task_baselines, bench_himpc
 }
 criterion_main!(controllers);
