@@ -3,7 +3,7 @@
 //! A scenario (TOML, docs/scenarios.md) names a robot, a plant, sensors, a reference and a
 //! controller; [`run_scenario`] builds them (every input error surfaces before any output),
 //! runs the closed loop and writes `summary.json`, `log.csv` and PNG plots atomically.
-//! To come (issue 8): the reproduction of every experiment of the dissertation.
+//! The reproduction of every experiment (`tdectl reproduce`) is built on these in the `tdectl` crate.
 
 #![warn(missing_docs)]
 

@@ -33,7 +33,7 @@ pub struct Args {
     hlines: Vec<String>,
 }
 
-/// The --hline values per column.
+/// The --hline values per column: (column index, value, legend).
 fn parse_hlines(args: &Args) -> Result<Vec<(usize, f64, String)>, CliError> {
     let mut out = Vec::new();
     for h in &args.hlines {
@@ -55,6 +55,34 @@ fn parse_hlines(args: &Args) -> Result<Vec<(usize, f64, String)>, CliError> {
 
 pub fn run(args: &Args) -> Result<(), CliError> {
     let hlines = parse_hlines(args)?;
+    overlay(&args.runs, &args.labels, &args.columns, &hlines, args.from, args.to, &args.title, &args.out)?;
+    eprintln!("wrote {}", args.out.display());
+    Ok(())
+}
+
+/// The columns of several runs (directories with log.csv and summary.json, or log.csv files) in
+/// one PNG, one panel per column, with horizontal lines (column index, value, legend).
+#[allow(clippy::too_many_arguments)]
+pub fn overlay(
+    runs: &[PathBuf],
+    labels: &[String],
+    columns: &[String],
+    hlines: &[(usize, f64, String)],
+    from: f64,
+    to: Option<f64>,
+    title: &str,
+    out: &std::path::Path,
+) -> Result<(), CliError> {
+    struct A<'a> {
+        runs: &'a [PathBuf],
+        labels: &'a [String],
+        columns: &'a [String],
+        from: f64,
+        to: Option<f64>,
+        title: &'a str,
+        out: &'a std::path::Path,
+    }
+    let args = A { runs, labels, columns, from, to, title, out };
     if !args.labels.is_empty() && args.labels.len() != args.runs.len() {
         return Err(CliError::input(format!(
             "--label given {} times for {} runs",
@@ -82,7 +110,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 })
                 .unwrap_or_else(|| r.display().to_string()),
         };
-        for c in &args.columns {
+        for c in args.columns {
             if log.column(c).is_none() {
                 return Err(CliError::input(format!(
                     "--columns {c}: no such column in {} (has {})",
@@ -147,8 +175,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             Panel { y_label: c, series }
         })
         .collect();
-    plot_panels(&args.out, &args.title, t, &panels)
+    plot_panels(args.out, args.title, t, &panels)
         .map_err(|e| CliError { code: 1, message: e.to_string() })?;
-    eprintln!("wrote {}", args.out.display());
     Ok(())
 }

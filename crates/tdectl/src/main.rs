@@ -2,10 +2,12 @@
 //!
 //! Exit codes: 0 success, 2 bad input (the message names the field and value), 1 other failure.
 
+mod batch;
 mod bench;
 mod compare;
 mod demo;
 mod inspect;
+mod reproduce;
 mod run;
 mod sweep;
 mod table44;
@@ -22,6 +24,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Every experiment of the dissertation in simulation, into one report (report/index.html).
+    Reproduce(reproduce::Args),
     /// Evaluate a robot's kinematics and dynamics at one state and print them as JSON.
     Inspect(inspect::Args),
     /// The best demonstration available until `reproduce` lands: the built-in robots, their
@@ -77,6 +81,7 @@ fn main() -> ExitCode {
         Command::Sweep(a) => sweep::run(&a),
         Command::Compare(a) => compare::run(&a),
         Command::Table44(a) => table44::run(&a),
+        Command::Reproduce(a) => reproduce::run(&a),
         Command::Bench(a) => bench::run(&a),
     };
     match result {

@@ -14,12 +14,12 @@
 //! - **state constraints**: on RT2 with |q̇| ≤ 60°/s, the velocity excess stays below 10 % of
 //!   the limit.
 
-use crate::run::to_cli;
+use crate::batch::{self, Done, Job};
 use crate::CliError;
-use rayon::prelude::*;
 use serde_json::{json, Value};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use tdectl_experiments::{parse_scenario, run_scenario, LoadedScenario, RunLog, RunOptions, Summary};
+use tdectl_experiments::Summary;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -31,23 +31,42 @@ pub struct Args {
     json: bool,
 }
 
-const CONTROLLERS: [&str; 4] = ["osf", "tdeosf", "hqp", "himpc"];
+pub const CONTROLLERS: [&str; 4] = ["osf", "tdeosf", "hqp", "himpc"];
 
-macro_rules! scenarios {
-    ($($rt:literal),*) => {
-        [$(
-            (concat!($rt, "-osf"), include_str!(concat!("../../../scenarios/ch4/", $rt, "-osf.toml"))),
-            (concat!($rt, "-tdeosf"), include_str!(concat!("../../../scenarios/ch4/", $rt, "-tdeosf.toml"))),
-            (concat!($rt, "-hqp"), include_str!(concat!("../../../scenarios/ch4/", $rt, "-hqp.toml"))),
-            (concat!($rt, "-himpc"), include_str!(concat!("../../../scenarios/ch4/", $rt, "-himpc.toml"))),
-        )*]
-    };
+/// The runs Table 4.4 needs: RT1–RT4 for each controller and RT2 with |q̇| ≤ 60°/s.
+pub fn jobs(overrides: &[String]) -> Vec<Job> {
+    let files = [
+        ("rt1-osf", crate::scenario_file!("ch4/rt1-osf")),
+        ("rt1-tdeosf", crate::scenario_file!("ch4/rt1-tdeosf")),
+        ("rt1-hqp", crate::scenario_file!("ch4/rt1-hqp")),
+        ("rt1-himpc", crate::scenario_file!("ch4/rt1-himpc")),
+        ("rt2-osf", crate::scenario_file!("ch4/rt2-osf")),
+        ("rt2-tdeosf", crate::scenario_file!("ch4/rt2-tdeosf")),
+        ("rt2-hqp", crate::scenario_file!("ch4/rt2-hqp")),
+        ("rt2-himpc", crate::scenario_file!("ch4/rt2-himpc")),
+        ("rt3-osf", crate::scenario_file!("ch4/rt3-osf")),
+        ("rt3-tdeosf", crate::scenario_file!("ch4/rt3-tdeosf")),
+        ("rt3-hqp", crate::scenario_file!("ch4/rt3-hqp")),
+        ("rt3-himpc", crate::scenario_file!("ch4/rt3-himpc")),
+        ("rt4-osf", crate::scenario_file!("ch4/rt4-osf")),
+        ("rt4-tdeosf", crate::scenario_file!("ch4/rt4-tdeosf")),
+        ("rt4-hqp", crate::scenario_file!("ch4/rt4-hqp")),
+        ("rt4-himpc", crate::scenario_file!("ch4/rt4-himpc")),
+    ];
+    let mut jobs: Vec<Job> = files.iter().map(|(n, f)| Job::new(format!("ch4-{n}"), *f, overrides)).collect();
+    for (n, f) in files.iter().filter(|(n, _)| n.starts_with("rt2-")) {
+        let mut o = overrides.to_vec();
+        o.push(format!("limits.velocity={VLIM}"));
+        jobs.push(Job::new(format!("ch4-{}", n.replace("rt2-", "rt2-vlim-")), *f, &o));
+    }
+    jobs
 }
-
-const SCENARIOS: [(&str, &str); 16] = scenarios!("rt1", "rt2", "rt3", "rt4");
 
 /// Every run's summary, by run name.
 pub type Runs = Vec<(String, Summary)>;
+
+/// 60°/s.
+const VLIM: f64 = 1.0471975511965976;
 
 /// The property, its value per controller (OSF, TDEOSF, HQP, HIMPC), and the evidence.
 pub struct Property {
@@ -62,98 +81,74 @@ fn level1_rms(s: &Summary) -> Vec<f64> {
     s.coordinates.iter().zip(&s.rms).filter(|(c, _)| c.starts_with(first)).map(|(_, r)| *r).collect()
 }
 
-fn clamped_steps(dir: &Path) -> usize {
-    RunLog::read_csv(&dir.join("log.csv"))
-        .ok()
-        .and_then(|log| log.column("clamped").map(|c| c.iter().filter(|v| **v != 0.0).count()))
-        .unwrap_or(0)
-}
-
 /// Run everything and evaluate the criteria; also returns every run's summary by run name.
 pub fn compute(out: &Path) -> Result<(Vec<Property>, Runs), CliError> {
-    let mut jobs: Vec<(String, &str, Vec<String>)> =
-        SCENARIOS.iter().map(|(name, text)| (format!("ch4-{name}"), *text, vec![])).collect();
-    for c in CONTROLLERS {
-        let text = SCENARIOS.iter().find(|(n, _)| *n == format!("rt2-{c}")).map(|(_, t)| *t).unwrap_or("");
-        jobs.push((format!("ch4-rt2-vlim-{c}"), text, vec!["limits.velocity=1.0471975511965976".into()]));
-    }
-    let runs: Vec<Result<(String, Summary, usize), CliError>> = jobs
-        .par_iter()
-        .map(|(name, text, set)| {
-            let scenario =
-                parse_scenario(text, set, &format!("scenarios/ch4/{name}.toml")).map_err(to_cli)?;
-            let loaded = LoadedScenario { scenario, name: name.clone(), base_dir: PathBuf::from(".") };
-            let dir = out.join(name);
-            let s = run_scenario(&loaded, &RunOptions::new(dir.clone(), false)).map_err(to_cli)?;
-            Ok((name.clone(), s, clamped_steps(&dir)))
-        })
-        .collect();
-    let runs = runs.into_iter().collect::<Result<Vec<_>, _>>()?;
-    let get = |name: String| runs.iter().find(|(n, _, _)| *n == name).expect("every job ran");
+    let jobs = jobs(&[]);
+    let loaded = batch::check(&jobs)?;
+    let done = batch::run(&jobs, loaded, out, None, false)?;
+    let props = evaluate(&done);
+    let runs = done.into_iter().filter_map(|(n, d)| d.summary.map(|s| (n, s))).collect();
+    Ok((props, runs))
+}
+
+/// The criteria over finished runs (a missing run makes its cells false, said in the evidence).
+pub fn evaluate(done: &HashMap<String, Done>) -> Vec<Property> {
+    let get = |name: String| done.get(&name).and_then(|d| d.summary.as_ref().map(|s| (s, d.clamped)));
     let mut props: Vec<Property> = Vec::new();
-    let mut push = |name: &'static str, f: &dyn Fn(&str) -> (bool, String)| {
+    let mut push = |name: &'static str, f: &dyn Fn(&str) -> Option<(bool, String)>| {
         let mut values = [false; 4];
         let mut evidence: [String; 4] = Default::default();
         for (i, c) in CONTROLLERS.iter().enumerate() {
-            (values[i], evidence[i]) = f(c);
+            (values[i], evidence[i]) = f(c).unwrap_or((false, "a run is missing".into()));
         }
         props.push(Property { name, values, evidence });
     };
     push("Robust", &|c| {
-        let (_, s, _) = get(format!("ch4-rt1-{c}"));
-        let rms = level1_rms(s);
-        let worst = rms.iter().fold(0.0f64, |m, r| m.max(*r));
-        (s.status == "ok" && worst < 1e-3, format!("RT1 level-1 RMS {:.2e} m", worst))
+        let (s, _) = get(format!("ch4-rt1-{c}"))?;
+        let worst = level1_rms(s).iter().fold(0.0f64, |m, r| m.max(*r));
+        Some((s.status == "ok" && worst < 1e-3, format!("RT1 level-1 RMS {worst:.2e} m")))
     });
     push("Dynamic consistency", &|c| {
-        let (_, a, _) = get(format!("ch4-rt1-{c}"));
-        let (_, b, _) = get(format!("ch4-rt2-{c}"));
+        let (a, _) = get(format!("ch4-rt1-{c}"))?;
+        let (b, _) = get(format!("ch4-rt2-{c}"))?;
         let (ra, rb) = (level1_rms(a), level1_rms(b));
         let ratio = rb.iter().zip(&ra).map(|(x, y)| x / y.max(1e-12)).fold(0.0f64, f64::max);
-        let ok = b.status == "ok" && ratio <= 2.0;
         let why =
             if b.status == "ok" { format!("RT2/RT1 level-1 RMS ×{ratio:.2}") } else { "RT2 failed".into() };
-        (ok, why)
+        Some((b.status == "ok" && ratio <= 2.0, why))
     });
     push("Singularity-free", &|c| {
-        let failed: Vec<String> = ["rt2", "rt3", "rt4"]
-            .iter()
-            .filter_map(|rt| {
-                let (_, s, _) = get(format!("ch4-{rt}-{c}"));
-                (s.status != "ok").then(|| rt.to_uppercase())
-            })
-            .collect();
-        (
-            failed.is_empty(),
-            if failed.is_empty() { "RT2–RT4 ran".into() } else { format!("failed {}", failed.join(", ")) },
-        )
+        let mut failed = Vec::new();
+        for rt in ["rt2", "rt3", "rt4"] {
+            let (s, _) = get(format!("ch4-{rt}-{c}"))?;
+            if s.status != "ok" {
+                failed.push(rt.to_uppercase());
+            }
+        }
+        let why =
+            if failed.is_empty() { "RT2–RT4 ran".into() } else { format!("failed {}", failed.join(", ")) };
+        Some((failed.is_empty(), why))
     });
     push("Input constraints", &|c| {
-        let mut excess = 0.0f64;
-        let mut clamped = 0;
+        let (mut excess, mut clamped) = (0.0f64, 0);
         for rt in ["rt1", "rt2", "rt3", "rt4"] {
-            let (_, s, k) = get(format!("ch4-{rt}-{c}"));
+            let (s, k) = get(format!("ch4-{rt}-{c}"))?;
             excess = excess.max(s.violations.torque.max_excess);
             clamped += k;
         }
-        (excess == 0.0 && clamped == 0, format!("excess {excess:.1e} N·m, {clamped} clamped steps"))
+        Some((excess == 0.0 && clamped == 0, format!("excess {excess:.1e} N·m, {clamped} clamped steps")))
     });
     push("State constraints", &|c| {
-        let (_, s, _) = get(format!("ch4-rt2-vlim-{c}"));
+        let (s, _) = get(format!("ch4-rt2-vlim-{c}"))?;
         let e = s.violations.velocity.max_excess;
-        (
-            e <= 0.1 * 1.0471975511965976,
-            format!(
-                "|q̇| ≤ 60°/s on RT2: excess {e:.3} rad/s{}",
-                if s.status == "ok" { "" } else { " (run failed)" }
-            ),
-        )
+        let failed = if s.status == "ok" { "" } else { " (run failed)" };
+        Some((e <= 0.1 * VLIM, format!("|q̇| ≤ 60°/s on RT2: excess {e:.3} rad/s{failed}")))
     });
-    Ok((props, runs.into_iter().map(|(n, s, _)| (n, s)).collect()))
+    props
 }
 
 /// The dissertation's Table 4.4, for the side-by-side.
-const DISSERTATION: [[bool; 4]; 5] = [
+pub const DISSERTATION: [[bool; 4]; 5] = [
     [false, true, false, true],
     [false, true, false, true],
     [false, false, false, true],
