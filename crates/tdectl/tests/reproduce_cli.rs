@@ -17,7 +17,8 @@ fn quick_reproduction_writes_a_complete_report() {
     let out = scratch("quick");
     let o = tdectl(&["reproduce", "--quick", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let results: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(results["quick"], true);
     let exps = results["experiments"].as_array().unwrap();
     assert_eq!(exps.len(), 14);
@@ -52,14 +53,20 @@ fn quick_reproduction_writes_a_complete_report() {
 fn bad_input_stops_before_any_run() {
     let out = scratch("bad");
     let o = out.to_str().unwrap();
-    assert_bad_input(&["reproduce", "--quick", "--only", "ch9-nope", "--out", o], &["--only ch9-nope", "ch3-s1"]);
+    assert_bad_input(
+        &["reproduce", "--quick", "--only", "ch9-nope", "--out", o],
+        &["--only ch9-nope", "ch3-s1"],
+    );
     assert_bad_input(&["reproduce", "--quick", "--jobs", "0", "--out", o], &["--jobs 0"]);
     assert!(!out.exists(), "nothing written for bad input");
     // An output path under a file cannot be created.
     let file = std::env::temp_dir().join(format!("tdectl-repro-{}-file", std::process::id()));
     std::fs::write(&file, b"x").unwrap();
     let under = file.join("report");
-    assert_bad_input(&["reproduce", "--quick", "--only", "ch3-s1", "--out", under.to_str().unwrap()], &["--out"]);
+    assert_bad_input(
+        &["reproduce", "--quick", "--only", "ch3-s1", "--out", under.to_str().unwrap()],
+        &["--out"],
+    );
     let _ = std::fs::remove_file(&file);
     let list = tdectl(&["reproduce", "--list"]);
     assert!(String::from_utf8_lossy(&list.stdout).contains("table4.4"));
