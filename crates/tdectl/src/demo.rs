@@ -2,6 +2,7 @@
 //! the TDE stability margin ρ(I − M⁻¹M̄) of the dissertation's M̄ over each workspace, the speed
 //! of the dynamics, and Tables 2.1 and 3.2 (with Scenarios 2–5) beside the dissertation's.
 
+use crate::dissertation::Data as Dissertation;
 use crate::run::{describe, to_cli};
 use crate::CliError;
 use rand::{Rng, SeedableRng};
@@ -51,29 +52,6 @@ const TABLE_2_1: [(&str, &str); 4] = [
     ("aismc", include_str!("../../../scenarios/ch2/table2.1-aismc.toml")),
 ];
 
-/// The dissertation's Table 2.1 (10⁻² deg): [joint][controller in TABLE_2_1 order][payload].
-#[allow(clippy::approx_constant)] // 3.14 is a measured RMS (ASMC, joint 3, 200 g), not π.
-const TABLE_2_1_DISSERTATION: [[[f64; 4]; 4]; 3] = [
-    [
-        [92.13, 92.34, 92.60, 92.94],
-        [2.08, 2.11, 2.14, 2.15],
-        [3.45, 3.58, 3.69, 3.87],
-        [0.20, 0.20, 0.21, 0.21],
-    ],
-    [
-        [28.93, 29.02, 29.29, 30.27],
-        [1.18, 1.22, 1.25, 1.35],
-        [1.53, 1.60, 1.65, 1.75],
-        [0.18, 0.18, 0.19, 0.20],
-    ],
-    [
-        [227.1, 227.2, 227.3, 227.5],
-        [3.11, 3.14, 3.15, 3.16],
-        [8.82, 8.83, 8.87, 8.92],
-        [0.21, 0.24, 0.26, 0.26],
-    ],
-];
-
 const PAYLOADS_G: [u32; 4] = [0, 200, 500, 1000];
 
 /// Chapter 3's scenarios (compiled in): Scenario 1 for the three controllers, 2–5 for IMPC.
@@ -87,24 +65,17 @@ const CHAPTER_3: [(&str, &str); 7] = [
     ("s5-impc", include_str!("../../../scenarios/ch3/s5-impc.toml")),
 ];
 
-/// Table 3.2 (10⁻² deg) [joint][TDC, TSMC, IMPC] and the costs (3.63) of Sec. 3.4.2.
-const TABLE_3_2_DISSERTATION: [[f64; 3]; 3] = [[2.38, 1.36, 1.17], [1.50, 1.16, 0.68], [8.56, 3.05, 3.93]];
-const COST_3_63_DISSERTATION: [f64; 3] = [16.2475, 16.1185, 3.3716];
-
-/// Table 4.3 (RT1 RMSE) of the dissertation: [x (m), y (m), q1 (deg)] for OSF, TDEOSF, HQP, HIMPC.
-const TABLE_4_3_DISSERTATION: [[f64; 3]; 4] = [
-    [3.81e-3, 2.78e-3, 0.36],
-    [9.58e-5, 8.89e-5, 8.02e-3],
-    [3.11e-3, 2.39e-3, 1.05],
-    [9.09e-5, 9.43e-5, 2.07e-2],
-];
-
-fn print_chapter_4(props: &[crate::table44::Property], runs: &[(String, Summary)]) {
+fn print_chapter_4(props: &[crate::table44::Property], runs: &[(String, Summary)], data: &Dissertation) {
     println!("== Table 4.3 in simulation: RT1 (planar3), RMSE, simulation (dissertation)");
     println!("   {:<8} {:>24} {:>24} {:>22}", "", "x_EE (m)", "y_EE (m)", "q1 (deg)");
-    for (i, c) in ["osf", "tdeosf", "hqp", "himpc"].iter().enumerate() {
+    for c in ["osf", "tdeosf", "hqp", "himpc"].iter() {
         let Some((_, s)) = runs.iter().find(|(n, _)| *n == format!("ch4-rt1-{c}")) else { continue };
-        let d = TABLE_4_3_DISSERTATION[i];
+        let d = data.nums("table_4_3", c);
+        let d = [
+            d.first().copied().unwrap_or(f64::NAN),
+            d.get(1).copied().unwrap_or(f64::NAN),
+            d.get(2).copied().unwrap_or(f64::NAN),
+        ];
         let q1 = s.rms.get(2).copied().unwrap_or(f64::NAN).to_degrees();
         println!(
             "   {:<8} {:>11.2e} ({:>9.2e}) {:>11.2e} ({:>9.2e}) {:>9.3} ({:>9.3})",
@@ -148,12 +119,17 @@ fn chapter_3(out: &Path) -> Result<Vec<Summary>, CliError> {
     Ok(runs)
 }
 
-fn print_chapter_3(runs: &[Summary]) {
+fn print_chapter_3(runs: &[Summary], data: &Dissertation) {
     println!(
         "== Table 3.2 in simulation: Scenario 1, RMS tracking error (10⁻² deg), simulation (dissertation)"
     );
     println!("   {:>8} {:>18} {:>18} {:>18}", "", "TDC", "TSMC", "IMPC");
-    for (j, row) in TABLE_3_2_DISSERTATION.iter().enumerate() {
+    let ctrl = ["tdc", "tsmc", "impc"];
+    let diss: Vec<Vec<f64>> = (0..3)
+        .map(|j| ctrl.iter().map(|c| data.nums("table_3_2", c).get(j).copied().unwrap_or(f64::NAN)).collect())
+        .collect();
+    let cost = data.nums("table_3_2", "cost");
+    for (j, row) in diss.iter().enumerate() {
         let cells: Vec<String> = (0..3)
             .map(|c| format!("{:>7.2} ({:>7.2})", runs[c].rms[j].to_degrees() * 100.0, row[c]))
             .collect();
@@ -161,7 +137,11 @@ fn print_chapter_3(runs: &[Summary]) {
     }
     let costs: Vec<String> = (0..3)
         .map(|c| {
-            format!("{:>7.3} ({:>7.3})", runs[c].cost.joint.unwrap_or(f64::NAN), COST_3_63_DISSERTATION[c])
+            format!(
+                "{:>7.3} ({:>7.3})",
+                runs[c].cost.joint.unwrap_or(f64::NAN),
+                cost.get(c).copied().unwrap_or(f64::NAN)
+            )
         })
         .collect();
     println!("   cost (3.63) {}", costs.join("  "));
@@ -213,13 +193,23 @@ fn table_2_1(out: &Path) -> Result<[[[f64; 4]; 4]; 3], CliError> {
     Ok(table)
 }
 
-fn print_table_2_1(t: &[[[f64; 4]; 4]; 3]) {
+fn print_table_2_1(t: &[[[f64; 4]; 4]; 3], data: &Dissertation) {
     println!("== Table 2.1 in simulation: RMS tracking error (10⁻² deg), simulation (dissertation)");
     for (j, joint) in t.iter().enumerate() {
         println!("   joint {}   {:>18} {:>18} {:>18} {:>18}", j + 1, "ABS", "ASMC", "IBS", "AISMC");
         for (p, g) in PAYLOADS_G.iter().enumerate() {
             let cells: Vec<String> = (0..4)
-                .map(|c| format!("{:>7.2} ({:>7.2})", joint[c][p], TABLE_2_1_DISSERTATION[j][c][p]))
+                .map(|c| {
+                    format!(
+                        "{:>7.2} ({:>7.2})",
+                        joint[c][p],
+                        data.rows("table_2_1", TABLE_2_1[c].0)
+                            .get(j)
+                            .and_then(|r| r.get(p))
+                            .copied()
+                            .unwrap_or(f64::NAN)
+                    )
+                })
                 .collect();
             println!("   {:>5} g  {}", g, cells.join("  "));
         }
@@ -352,6 +342,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if args.samples == 0 {
         return Err(CliError::input("--samples 0: need at least one configuration"));
     }
+    let data = Dissertation::load()?;
     let reports = robots::BUILTIN.iter().map(|r| robot_report(r, args)).collect::<Result<Vec<_>, _>>()?;
     let runs = if args.no_runs { Vec::new() } else { example_runs(&args.out)? };
     let table = if args.no_runs || args.no_table { None } else { Some(table_2_1(&args.out.join("ch2"))?) };
@@ -444,13 +435,13 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
     if let Some(t) = &table {
         println!();
-        print_table_2_1(t);
+        print_table_2_1(t, &data);
     }
     if let Some(c) = &ch3 {
-        print_chapter_3(c);
+        print_chapter_3(c, &data);
     }
     if let Some((props, runs)) = &ch4 {
-        print_chapter_4(props, runs);
+        print_chapter_4(props, runs, &data);
     }
     Ok(())
 }

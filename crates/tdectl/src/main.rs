@@ -6,6 +6,7 @@ mod batch;
 mod bench;
 mod compare;
 mod demo;
+mod dissertation;
 mod inspect;
 mod reproduce;
 mod run;

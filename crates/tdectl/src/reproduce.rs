@@ -11,6 +11,7 @@
 
 use crate::batch::{self, Done, Job};
 use crate::compare::overlay;
+use crate::dissertation::Data;
 use crate::scenario_file;
 use crate::table44;
 use crate::CliError;
@@ -57,8 +58,6 @@ const EXPERIMENTS: [(&str, &str, &str); 14] = [
     ("table4.4", "The property matrix", "Table 4.4"),
 ];
 
-const DATA: &str = include_str!("../../../data/dissertation.toml");
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 enum Verdict {
@@ -103,55 +102,6 @@ struct Section {
     tables: Vec<Table>,
     figures: Vec<(String, String)>,
     failed_runs: Vec<String>,
-}
-
-/// The dissertation's data file.
-struct Data(toml::Value);
-
-impl Data {
-    fn load() -> Result<Self, CliError> {
-        DATA.parse::<toml::Value>()
-            .map(Data)
-            .map_err(|e| CliError { code: 1, message: format!("data/dissertation.toml: {e}") })
-    }
-    fn str(&self, table: &str, key: &str) -> String {
-        self.0.get(table).and_then(|t| t.get(key)).and_then(|v| v.as_str()).unwrap_or("").to_string()
-    }
-    fn nums(&self, table: &str, key: &str) -> Vec<f64> {
-        self.0
-            .get(table)
-            .and_then(|t| t.get(key))
-            .and_then(|v| v.as_array())
-            .map(|a| a.iter().filter_map(|x| x.as_float().or(x.as_integer().map(|i| i as f64))).collect())
-            .unwrap_or_default()
-    }
-    fn rows(&self, table: &str, key: &str) -> Vec<Vec<f64>> {
-        self.0
-            .get(table)
-            .and_then(|t| t.get(key))
-            .and_then(|v| v.as_array())
-            .map(|a| {
-                a.iter()
-                    .map(|r| {
-                        r.as_array()
-                            .map(|r| r.iter().filter_map(|x| x.as_float()).collect())
-                            .unwrap_or_default()
-                    })
-                    .collect()
-            })
-            .unwrap_or_default()
-    }
-    fn bools(&self, table: &str, key: &str) -> Vec<bool> {
-        self.0
-            .get(table)
-            .and_then(|t| t.get(key))
-            .and_then(|v| v.as_array())
-            .map(|a| a.iter().filter_map(|x| x.as_bool()).collect())
-            .unwrap_or_default()
-    }
-    fn reason(&self, key: &str) -> String {
-        self.str("reasons", key)
-    }
 }
 
 fn e(x: f64) -> String {
@@ -1200,7 +1150,7 @@ fn evaluate(id: &str, c: &Ctx) -> Section {
                 header: std::iter::once("property".to_string()).chain(names.iter().map(|x| x.to_uppercase())).collect(),
                 rows: vec![],
             };
-            for (p, row) in props.iter().zip(table44::DISSERTATION) {
+            for (p, row) in props.iter().zip(table44::dissertation()) {
                 let mark = |b: bool| if b { "✓" } else { "×" };
                 let same = (0..4).all(|i| p.values[i] == row[i]);
                 t.rows.push(Row {
@@ -1215,7 +1165,6 @@ fn evaluate(id: &str, c: &Ctx) -> Section {
                     reason: if same { String::new() } else { d.reason("table4.4") },
                 });
             }
-            let _ = d.bools("table_4_4", "himpc");
             sec.tables.push(t);
         }
     }

@@ -147,20 +147,24 @@ pub fn evaluate(done: &HashMap<String, Done>) -> Vec<Property> {
     props
 }
 
-/// The dissertation's Table 4.4, for the side-by-side.
-pub const DISSERTATION: [[bool; 4]; 5] = [
-    [false, true, false, true],
-    [false, true, false, true],
-    [false, false, false, true],
-    [false, false, true, true],
-    [false, false, false, true],
-];
+/// The dissertation's Table 4.4 ([property][controller]), from data/dissertation.toml.
+pub fn dissertation() -> [[bool; 4]; 5] {
+    let data = crate::dissertation::Data::load().ok();
+    let mut t = [[false; 4]; 5];
+    for (c, name) in CONTROLLERS.iter().enumerate() {
+        let col = data.as_ref().map(|d| d.bools("table_4_4", name)).unwrap_or_default();
+        for (p, row) in t.iter_mut().enumerate() {
+            row[c] = col.get(p).copied().unwrap_or(false);
+        }
+    }
+    t
+}
 
 pub fn print(props: &[Property]) {
     println!("== Table 4.4 from the runs: simulation (dissertation); criteria in `tdectl table44 --help`");
     println!("   {:<22} {:>12} {:>12} {:>12} {:>12}", "", "OSF", "TDEOSF", "HQP", "HIMPC");
     let mark = |b: bool| if b { "✓" } else { "×" };
-    for (p, d) in props.iter().zip(DISSERTATION) {
+    for (p, d) in props.iter().zip(dissertation()) {
         let cells: Vec<String> =
             (0..4).map(|i| format!("{:>8} ({})", mark(p.values[i]), mark(d[i]))).collect();
         println!("   {:<22} {}", p.name, cells.join(" "));
@@ -178,7 +182,7 @@ pub fn print(props: &[Property]) {
 pub fn to_json(props: &[Property]) -> Value {
     json!(props
         .iter()
-        .zip(DISSERTATION)
+        .zip(dissertation())
         .map(|(p, d)| json!({
             "property": p.name,
             "simulation": CONTROLLERS.iter().zip(p.values).map(|(c, v)| (c.to_string(), json!(v))).collect::<serde_json::Map<_, _>>(),
