@@ -38,7 +38,7 @@
 
 use crate::common::{check_positive, check_scalar};
 use crate::error::{ControlError, ControlResult};
-use crate::impc::{QpMode, SoftConstraints};
+use crate::impc::{check_state_limits, parameter, soft_matrices, QpMode, SoftConstraints};
 use crate::interface::{Controller, Measurement, QpSnapshot, ReferenceSample};
 use crate::task::{TaskState, Tasks};
 use nalgebra::{DMatrix, DVector};
@@ -201,10 +201,6 @@ pub struct Himpc {
     fallback_steps: usize,
 }
 
-fn parameter(field: &str, value: String, reason: &str) -> ControlError {
-    ControlError::Parameter { field: field.into(), value, reason: reason.into() }
-}
-
 fn qp_error(e: tdectl_qp::InputError) -> ControlError {
     parameter("himpc.qp", format!("{e:?}"), "the QP solver rejected the problem")
 }
@@ -225,36 +221,7 @@ impl Himpc {
         check_positive("task_weight", &cfg.task_weight, r, false)?;
         check_positive("input_weight", &cfg.input_weight, r, false)?;
         check_positive("torque_limit", &cfg.torque_limit, n, false)?;
-        if cfg.position_limit.len() != n {
-            return Err(parameter(
-                "position_limit",
-                format!("{:?}", cfg.position_limit),
-                "one pair per joint",
-            ));
-        }
-        for (i, &(lo, hi)) in cfg.position_limit.iter().enumerate() {
-            if lo.is_nan() || hi.is_nan() || lo >= hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
-                return Err(parameter(
-                    &format!("position_limit[{i}]"),
-                    format!("({lo}, {hi})"),
-                    "needs lower < upper (±∞ for none)",
-                ));
-            }
-        }
-        if cfg.velocity_limit.len() != n {
-            return Err(parameter("velocity_limit", format!("{:?}", cfg.velocity_limit), "one per joint"));
-        }
-        for (i, &v) in cfg.velocity_limit.iter().enumerate() {
-            if v.is_nan() || v <= 0.0 {
-                return Err(parameter(
-                    &format!("velocity_limit[{i}]"),
-                    v.to_string(),
-                    "must be > 0 (+∞ for none)",
-                ));
-            }
-        }
-        check_scalar("soft.penalty", cfg.soft.penalty)?;
-        check_scalar("soft.weight", cfg.soft.weight)?;
+        check_state_limits(&cfg.position_limit, &cfg.velocity_limit, &cfg.soft, n)?;
         let (nh, dt) = (cfg.horizon, cfg.sample_time);
         let g_bar: Vec<f64> = cfg.m_bar.iter().map(|m| 1.0 / m).collect();
         let nx = n * nh;
@@ -322,20 +289,7 @@ impl Himpc {
             let a_eq = DMatrix::zeros(me, nx);
             let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
             let ns = 2 * n;
-            let mut h_soft = DMatrix::zeros(nx + ns, nx + ns);
-            h_soft.view_mut((0, 0), (nx, nx)).copy_from(&h);
-            for k in 0..ns {
-                h_soft[(nx + k, nx + k)] = cfg.soft.weight;
-            }
-            let mut c_soft = DMatrix::zeros(2 * n_rows, nx + ns);
-            c_soft.view_mut((0, 0), (n_rows, nx)).copy_from(&c);
-            c_soft.view_mut((n_rows, 0), (n_rows, nx)).copy_from(&c);
-            for row in 0..n_rows {
-                let a = row % n;
-                let slack = if row < n_vel { nx + n + a } else { nx + a };
-                c_soft[(row, slack)] = -1.0;
-                c_soft[(n_rows + row, slack)] = 1.0;
-            }
+            let (h_soft, c_soft) = soft_matrices(&h, &c, n_vel, n, cfg.soft.weight);
             let a_eq_soft = DMatrix::zeros(me, nx + ns);
             let soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
             let mut f_soft = DVector::zeros(nx + ns);

@@ -303,20 +303,7 @@ impl Block {
         let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
         // Soft problem: x = (U, s_pos (m), s_vel (m)); rows [C −S; C +S] (upper sides, then lower).
         let ns = 2 * m;
-        let mut h_soft = DMatrix::zeros(nx + ns, nx + ns);
-        h_soft.view_mut((0, 0), (nx, nx)).copy_from(&h);
-        for k in 0..ns {
-            h_soft[(nx + k, nx + k)] = cfg.soft.weight;
-        }
-        let mut c_soft = DMatrix::zeros(2 * n_rows, nx + ns);
-        c_soft.view_mut((0, 0), (n_rows, nx)).copy_from(&c);
-        c_soft.view_mut((n_rows, 0), (n_rows, nx)).copy_from(&c);
-        for row in 0..n_rows {
-            let b = row % m;
-            let slack = if row < n_vel { nx + m + b } else { nx + b };
-            c_soft[(row, slack)] = -1.0;
-            c_soft[(n_rows + row, slack)] = 1.0;
-        }
+        let (h_soft, c_soft) = soft_matrices(&h, &c, n_vel, m, cfg.soft.weight);
         let a_eq_soft = DMatrix::zeros(0, nx + ns);
         let soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
         let mut f_soft = DVector::zeros(nx + ns);
@@ -465,12 +452,80 @@ pub struct Impc {
     fallback_steps: usize,
 }
 
-fn parameter(field: &str, value: String, reason: &str) -> ControlError {
+pub(crate) fn parameter(field: &str, value: String, reason: &str) -> ControlError {
     ControlError::Parameter { field: field.into(), value, reason: reason.into() }
 }
 
 fn qp_error(e: tdectl_qp::InputError) -> ControlError {
     parameter("impc.qp", format!("{e:?}"), "the QP solver rejected the condensed problem")
+}
+
+/// Position limits (lower < upper, ±∞ allowed), velocity limits (> 0, +∞ allowed) and the
+/// softening weights: the checks IMPC and HIMPC share.
+pub(crate) fn check_state_limits(
+    position: &[(f64, f64)],
+    velocity: &[f64],
+    soft: &SoftConstraints,
+    n: usize,
+) -> ControlResult<()> {
+    if position.len() != n {
+        return Err(parameter(
+            "position_limit",
+            format!("{position:?}"),
+            "needs one (lower, upper) pair per joint",
+        ));
+    }
+    for (i, &(lo, hi)) in position.iter().enumerate() {
+        if lo.is_nan() || hi.is_nan() || lo >= hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
+            return Err(parameter(
+                &format!("position_limit[{i}]"),
+                format!("({lo}, {hi})"),
+                "needs lower < upper (±∞ for none)",
+            ));
+        }
+    }
+    if velocity.len() != n {
+        return Err(parameter("velocity_limit", format!("{velocity:?}"), "needs one entry per joint"));
+    }
+    for (i, &v) in velocity.iter().enumerate() {
+        if v.is_nan() || v <= 0.0 {
+            return Err(parameter(
+                &format!("velocity_limit[{i}]"),
+                v.to_string(),
+                "must be > 0 (+∞ for none)",
+            ));
+        }
+    }
+    check_scalar("soft.penalty", soft.penalty)?;
+    check_scalar("soft.weight", soft.weight)
+}
+
+/// H and C of the softened problem: variables (U, s_pos (m), s_vel (m)) with w on the slacks'
+/// squares, rows [C −S; C +S] (the upper sides, then the lower), where the first `n_vel` rows of C
+/// are velocity rows and row r belongs to joint r mod m.
+pub(crate) fn soft_matrices(
+    h: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    n_vel: usize,
+    m: usize,
+    weight: f64,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (nx, n_rows, ns) = (h.nrows(), c.nrows(), 2 * m);
+    let mut h_soft = DMatrix::zeros(nx + ns, nx + ns);
+    h_soft.view_mut((0, 0), (nx, nx)).copy_from(h);
+    for k in 0..ns {
+        h_soft[(nx + k, nx + k)] = weight;
+    }
+    let mut c_soft = DMatrix::zeros(2 * n_rows, nx + ns);
+    c_soft.view_mut((0, 0), (n_rows, nx)).copy_from(c);
+    c_soft.view_mut((n_rows, 0), (n_rows, nx)).copy_from(c);
+    for row in 0..n_rows {
+        let b = row % m;
+        let slack = if row < n_vel { nx + m + b } else { nx + b };
+        c_soft[(row, slack)] = -1.0;
+        c_soft[(n_rows + row, slack)] = 1.0;
+    }
+    (h_soft, c_soft)
 }
 
 impl Impc {
@@ -499,40 +554,7 @@ impl Impc {
         })?;
         check_positive("input_weight", &cfg.input_weight, n, false)?;
         check_positive("torque_limit", &cfg.torque_limit, n, false)?;
-        if cfg.position_limit.len() != n {
-            return Err(parameter(
-                "position_limit",
-                format!("{:?}", cfg.position_limit),
-                "needs one (lower, upper) pair per joint",
-            ));
-        }
-        for (i, &(lo, hi)) in cfg.position_limit.iter().enumerate() {
-            if lo.is_nan() || hi.is_nan() || lo >= hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
-                return Err(parameter(
-                    &format!("position_limit[{i}]"),
-                    format!("({lo}, {hi})"),
-                    "needs lower < upper (±∞ for none)",
-                ));
-            }
-        }
-        if cfg.velocity_limit.len() != n {
-            return Err(parameter(
-                "velocity_limit",
-                format!("{:?}", cfg.velocity_limit),
-                "needs one entry per joint",
-            ));
-        }
-        for (i, &v) in cfg.velocity_limit.iter().enumerate() {
-            if v.is_nan() || v <= 0.0 {
-                return Err(parameter(
-                    &format!("velocity_limit[{i}]"),
-                    v.to_string(),
-                    "must be > 0 (+∞ for none)",
-                ));
-            }
-        }
-        check_scalar("soft.penalty", cfg.soft.penalty)?;
-        check_scalar("soft.weight", cfg.soft.weight)?;
+        check_state_limits(&cfg.position_limit, &cfg.velocity_limit, &cfg.soft, n)?;
 
         let (nh, dt) = (cfg.horizon, cfg.sample_time);
         let w = &cfg.state_weight;
