@@ -9,8 +9,8 @@ use crate::metrics::{ErrorStats, JointCost, QpStats, StepTimes, TaskCost, Violat
 use crate::plot::{plot_panels, plot_xy, Panel, Series};
 use crate::qp_dump::{QpDump, QpWriter};
 use crate::scenario::{
-    AsmcSpec, ControllerSpec, DisturbanceSpec, FrictionSpec, HimpcSpec, LoadedScenario, ScalarOrVec,
-    Scenario, TaskBaselineSpec,
+    AsmcSpec, ControllerSpec, DisturbanceSpec, FaultSpec, FrictionSpec, HimpcSpec, LoadedScenario,
+    ScalarOrVec, Scenario, TaskBaselineSpec,
 };
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -31,8 +31,9 @@ use tdectl_control::{Controller, TaskKind};
 use tdectl_model::spatial::{rotation_exp, rotation_log, Vec3};
 use tdectl_model::{forward_kinematics, frame_placement, robots, Data, FrameId, Model, Payload};
 use tdectl_sim::{
-    ClosedLoop, Differentiation, Disturbance, DisturbanceKind, Disturbances, Friction, LoopSettings,
-    LoopStatus, PayloadAction, PayloadEvent, Plant, PlantSettings, SensorSettings, Sensors, StepRecord,
+    ClosedLoop, Differentiation, Disturbance, DisturbanceKind, Disturbances, Fault, FaultKind, Friction,
+    LoopSettings, LoopStatus, MeasuredField, PayloadAction, PayloadEvent, Plant, PlantSettings, SafeAction,
+    SensorSettings, Sensors, StepRecord, Watchdog,
 };
 
 /// Where and what to write.
@@ -115,8 +116,32 @@ pub struct Summary {
     /// For controllers that solve QPs (diagnostics `qp_mode`, `qp_iterations`): iterations,
     /// softened and fallback steps.
     pub qp: Option<QpStats>,
+    /// The injected faults.
+    pub faults: Vec<String>,
+    /// What the watchdog did (when the scenario has one).
+    pub watchdog: Option<WatchdogStats>,
+    /// Largest |τ command| / limit over the run (≤ 1 for every controller).
+    pub max_torque_ratio: f64,
+    /// Every torque command was finite.
+    pub torque_finite: bool,
     /// Wall time of the closed loop, s.
     pub wall_time_s: f64,
+}
+
+/// The watchdog's periods.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct WatchdogStats {
+    /// Periods in which the controller failed (error or non-finite torque) and the safe action
+    /// was commanded.
+    pub failed_periods: usize,
+    /// Periods over the deadline.
+    pub overrun_periods: usize,
+    /// First such period, s.
+    pub first_at: Option<f64>,
+    /// The controller's first error.
+    pub first_error: Option<String>,
+    /// Periods in which an injected fault acted.
+    pub fault_periods: usize,
 }
 
 /// Resolved task coordinate bookkeeping.
@@ -347,6 +372,90 @@ fn payload_events(s: &Scenario, model: &Model) -> ExperimentResult<Vec<PayloadEv
         }
     }
     Ok(events)
+}
+
+/// The scenario's faults for the closed loop.
+fn faults(s: &Scenario) -> ExperimentResult<Vec<Fault>> {
+    let one = s.sample_time;
+    let field = |f: &str, i: usize| match f {
+        "q" => Ok(MeasuredField::Q),
+        "v" => Ok(MeasuredField::V),
+        "a" => Ok(MeasuredField::A),
+        "tau_prev" => Ok(MeasuredField::TauPrev),
+        other => Err(ExperimentError::Scenario {
+            key: format!("faults[{i}].field"),
+            value: format!("\"{other}\""),
+            reason: "expected \"q\", \"v\", \"a\" or \"tau_prev\"".into(),
+        }),
+    };
+    s.faults
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            Ok(match f {
+                FaultSpec::Nan { field: fl, joint, start, duration } => Fault {
+                    kind: FaultKind::NonFinite { field: field(fl, i)?, value: f64::NAN },
+                    joint: *joint,
+                    start: *start,
+                    duration: duration.unwrap_or(one),
+                },
+                FaultSpec::Inf { field: fl, joint, start, duration } => Fault {
+                    kind: FaultKind::NonFinite { field: field(fl, i)?, value: f64::INFINITY },
+                    joint: *joint,
+                    start: *start,
+                    duration: duration.unwrap_or(one),
+                },
+                FaultSpec::Spike { joint, start, magnitude, duration } => Fault {
+                    kind: FaultKind::EncoderBias { magnitude: *magnitude },
+                    joint: *joint,
+                    start: *start,
+                    duration: duration.unwrap_or(one),
+                },
+                FaultSpec::Offset { joint, start, magnitude } => Fault {
+                    kind: FaultKind::EncoderBias { magnitude: *magnitude },
+                    joint: *joint,
+                    start: *start,
+                    duration: f64::INFINITY,
+                },
+                FaultSpec::Drop { start, duration } => Fault {
+                    kind: FaultKind::Stale,
+                    joint: 0,
+                    start: *start,
+                    duration: duration.unwrap_or(one),
+                },
+                FaultSpec::Jitter { fraction, start, duration } => Fault {
+                    kind: FaultKind::Jitter { fraction: *fraction },
+                    joint: 0,
+                    start: *start,
+                    duration: duration.unwrap_or(f64::INFINITY),
+                },
+            })
+        })
+        .collect()
+}
+
+/// The scenario's watchdog, clamping to the controller's torque limits.
+fn watchdog(s: &Scenario, torque_limit: &[f64]) -> ExperimentResult<Option<Watchdog>> {
+    let Some(w) = &s.watchdog else { return Ok(None) };
+    let n = torque_limit.len();
+    let action = match w.action.as_str() {
+        "hold" => SafeAction::Hold,
+        "ramp_to_zero" => SafeAction::RampToZero { time: w.ramp_time.unwrap_or(0.5) },
+        "damped_stop" => SafeAction::DampedStop {
+            damping: match &w.damping {
+                Some(d) => d.expand("watchdog.damping", n)?,
+                None => vec![1.0; n],
+            },
+        },
+        other => {
+            return Err(ExperimentError::Scenario {
+                key: "watchdog.action".into(),
+                value: format!("\"{other}\""),
+                reason: "expected \"hold\", \"ramp_to_zero\" or \"damped_stop\"".into(),
+            })
+        }
+    };
+    Ok(Some(Watchdog { action, deadline_us: w.deadline_us, torque_limit: torque_limit.to_vec() }))
 }
 
 /// Position (lower, upper), velocity and torque limits.
@@ -791,6 +900,9 @@ pub(crate) fn prepare(loaded: &LoadedScenario) -> ExperimentResult<Prepared> {
             duration: s.duration,
             position_margin: s.divergence.position_margin,
             velocity_factor: s.divergence.velocity_factor,
+            faults: faults(s)?,
+            watchdog: watchdog(s, &limits.2)?,
+            seed: s.seed,
         },
     };
     cl.check()?;
@@ -862,6 +974,7 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
         columns.extend([format!("tau{i}_cmd"), format!("tau{i}"), format!("tau{i}_ext")]);
     }
     columns.push("step_time_us".into());
+    columns.extend(["fault_active".to_string(), "watchdog".to_string()]);
     columns.extend(diag_names.iter().cloned());
     let steps = (s.duration / s.sample_time).round() as usize;
     let mut log = RunLog::new(columns.clone(), steps);
@@ -883,6 +996,8 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
     let (mut e, mut de, mut e_true, mut prev_tau) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut failure: Option<ExperimentError> = None;
     let mut last_time = 0.0;
+    let mut wd = WatchdogStats::default();
+    let (mut torque_finite, mut max_torque_ratio) = (true, 0.0f64);
 
     let mut dump = match &opts.dump_qp {
         Some(d) => {
@@ -921,23 +1036,36 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
                 e_true[i] = j.q[i] - r.q_true[i];
                 row.extend([j.q[i], j.v[i], e[i]]);
             }
-            stats.add(&e);
+            // A corrupted measurement (an injected NaN) is not an error sample; the true state is.
+            if e.iter().chain(&de).all(|x| x.is_finite()) {
+                stats.add(&e);
+                joint_cost.add(&e, &de, r.tau_command);
+            }
             stats_true.add(&e_true);
-            joint_cost.add(&e, &de, r.tau_command);
         } else {
-            let res =
+            // A corrupted measurement (an injected fault) has no task coordinates: NaN in the log,
+            // left out of the statistics; the true state is always evaluated.
+            let measured_ok = m.q.iter().chain(m.v.iter()).chain(m.a.iter()).all(|x| x.is_finite());
+            let res = if measured_ok {
                 task_values(&model, &mut kin, m.q.as_slice(), &infos, r.reference, &mut values, &mut errors)
-                    .and_then(|()| {
-                        task_values(
-                            &model,
-                            &mut kin,
-                            r.q_true,
-                            &infos,
-                            r.reference,
-                            &mut values_true,
-                            &mut errors_true,
-                        )
-                    });
+            } else {
+                values.clear();
+                errors.clear();
+                values.resize(coords.len(), f64::NAN);
+                errors.resize(coords.len(), f64::NAN);
+                Ok(())
+            };
+            let res = res.and_then(|()| {
+                task_values(
+                    &model,
+                    &mut kin,
+                    r.q_true,
+                    &infos,
+                    r.reference,
+                    &mut values_true,
+                    &mut errors_true,
+                )
+            });
             if let Err(err) = res {
                 failure = Some(err);
                 return;
@@ -949,7 +1077,9 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
                     c += 1;
                 }
             }
-            stats.add(&errors);
+            if errors.iter().all(|x| x.is_finite()) {
+                stats.add(&errors);
+            }
             stats_true.add(&errors_true);
             let dtau_sq: f64 = if r.k == 0 {
                 0.0
@@ -958,7 +1088,7 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
             };
             // (4.36) weighs the motion-dynamics error (4.28) e = ẍ̃ + K_V ẋ̃ + K_P x̃ from the
             // measurements (ẍ = J q̈ + J̇q̇ with the measured q̈).
-            if let (Some(tasks), Some(st)) = (&cost_tasks, cost_state.as_mut()) {
+            if let (Some(tasks), Some(st), true) = (&cost_tasks, cost_state.as_mut(), measured_ok) {
                 if let Err(err) = tasks.evaluate(m.q.as_slice(), m.v.as_slice(), r.reference, st) {
                     failure = Some(err.into());
                     return;
@@ -975,7 +1105,9 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
             }
             let mut start = 0;
             for (cost, t) in task_costs.iter_mut().zip(&r.reference.tasks) {
-                cost.add(&motion_error[start..start + t.x.len()], dtau_sq);
+                if measured_ok {
+                    cost.add(&motion_error[start..start + t.x.len()], dtau_sq);
+                }
                 start += t.x.len();
             }
         }
@@ -990,6 +1122,21 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
             prev_tau[i] = r.tau_command[i];
         }
         row.push(r.step_time_ns as f64 / 1000.0);
+        row.extend([r.fault_active as u8 as f64, r.watchdog as f64]);
+        wd.fault_periods += r.fault_active as usize;
+        match r.watchdog {
+            1 => wd.failed_periods += 1,
+            2 => wd.overrun_periods += 1,
+            _ => {}
+        }
+        if r.watchdog != 0 && wd.first_at.is_none() {
+            wd.first_at = Some(r.time);
+            wd.first_error = r.controller_error.map(str::to_string);
+        }
+        for (c, lim) in r.tau_command.iter().zip(&tau_lim) {
+            torque_finite &= c.is_finite();
+            max_torque_ratio = max_torque_ratio.max(c.abs() / lim);
+        }
         row.extend_from_slice(r.diagnostics);
         times.push(r.step_time_ns);
         if let Err(err) = log.push_row(&row) {
@@ -1063,6 +1210,10 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
         delta_tau_rms: dtau_sq_sum.iter().map(|s| (s / (times.len().max(2) - 1) as f64).sqrt()).collect(),
         step_time_us: StepTimes::from_ns(&mut times),
         qp: qp_stats(&log, &diag_names),
+        faults: cl.settings.faults.iter().map(|f| f.describe()).collect(),
+        watchdog: cl.settings.watchdog.is_some().then_some(wd),
+        max_torque_ratio,
+        torque_finite,
         wall_time_s,
     };
     match write_outputs(&summary, &log, &template, &diag_names, opts) {

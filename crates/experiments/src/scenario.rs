@@ -48,6 +48,12 @@ pub struct Scenario {
     /// Divergence bounds.
     #[serde(default)]
     pub divergence: DivergenceSpec,
+    /// Faults injected into the loop (docs/scenarios.md, "Faults").
+    #[serde(default)]
+    pub faults: Vec<FaultSpec>,
+    /// The safe action when the controller fails (none: such a run ends `failed`).
+    #[serde(default)]
+    pub watchdog: Option<WatchdogSpec>,
 }
 
 fn default_sample_time() -> f64 {
@@ -492,6 +498,93 @@ pub enum ControllerSpec {
         #[serde(default)]
         model: Option<String>,
     },
+}
+
+/// One injected fault.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FaultSpec {
+    /// NaN in a measured quantity of a joint (`field`: `q`, `v`, `a`, `tau_prev`).
+    Nan {
+        /// Which quantity.
+        field: String,
+        /// Joint, 0-based.
+        joint: usize,
+        /// Start, s.
+        start: f64,
+        /// Duration, s (one sample by default).
+        #[serde(default)]
+        duration: Option<f64>,
+    },
+    /// +∞ in a measured quantity of a joint.
+    Inf {
+        /// Which quantity.
+        field: String,
+        /// Joint.
+        joint: usize,
+        /// Start, s.
+        start: f64,
+        /// Duration, s (one sample).
+        #[serde(default)]
+        duration: Option<f64>,
+    },
+    /// The joint's encoder reads `magnitude` too much for `duration` (one sample by default).
+    Spike {
+        /// Joint.
+        joint: usize,
+        /// Start, s.
+        start: f64,
+        /// Bias, rad or m.
+        magnitude: f64,
+        /// Duration, s.
+        #[serde(default)]
+        duration: Option<f64>,
+    },
+    /// The joint's encoder jumps by `magnitude` at `start` and stays off.
+    Offset {
+        /// Joint.
+        joint: usize,
+        /// Start, s.
+        start: f64,
+        /// Offset, rad or m.
+        magnitude: f64,
+    },
+    /// Samples dropped: the last measurement is repeated for `duration` (one sample by default).
+    Drop {
+        /// Start, s.
+        start: f64,
+        /// Duration, s.
+        #[serde(default)]
+        duration: Option<f64>,
+    },
+    /// Sampling jitter: each period lasts T_s·(1 + u), |u| ≤ `fraction`.
+    Jitter {
+        /// Largest relative deviation, in (0, 1).
+        fraction: f64,
+        /// Start, s (0).
+        #[serde(default)]
+        start: f64,
+        /// Duration, s (to the end).
+        #[serde(default)]
+        duration: Option<f64>,
+    },
+}
+
+/// The watchdog: what to command when the controller fails.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WatchdogSpec {
+    /// `"hold"` (the last good torque), `"ramp_to_zero"` or `"damped_stop"`.
+    pub action: String,
+    /// Ramp time of `ramp_to_zero`, s (0.5).
+    #[serde(default)]
+    pub ramp_time: Option<f64>,
+    /// D of `damped_stop`, N·m·s/rad, per joint or one (1).
+    #[serde(default)]
+    pub damping: Option<ScalarOrVec>,
+    /// A step longer than this counts as failed, µs (none).
+    #[serde(default)]
+    pub deadline_us: Option<f64>,
 }
 
 /// Parameters of HIMPC/HIQP (omitted: Sec. 4.5.1 / 4.6.1 values).

@@ -3,9 +3,12 @@
 
 use crate::disturbance::Disturbances;
 use crate::error::{SimError, SimResult};
+use crate::fault::{Fault, FaultKind, MeasuredField, Watchdog};
 use crate::plant::Plant;
 use crate::reference::Reference;
 use crate::sensor::Sensors;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
 use tdectl_control::{Controller, Measurement, ReferenceSample};
 use tdectl_model::{FrameId, Payload, PayloadId};
@@ -47,11 +50,25 @@ pub struct LoopSettings {
     pub position_margin: f64,
     /// … or moves faster than this many times its velocity limit.
     pub velocity_factor: f64,
+    /// Faults to inject (none by default).
+    pub faults: Vec<Fault>,
+    /// The safe action when the controller fails (None: the run ends `failed`).
+    pub watchdog: Option<Watchdog>,
+    /// Seed of the sampling jitter.
+    pub seed: u64,
 }
 
 impl Default for LoopSettings {
     fn default() -> Self {
-        Self { dt: 1e-3, duration: 10.0, position_margin: 0.5, velocity_factor: 10.0 }
+        Self {
+            dt: 1e-3,
+            duration: 10.0,
+            position_margin: 0.5,
+            velocity_factor: 10.0,
+            faults: Vec::new(),
+            watchdog: None,
+            seed: 0,
+        }
     }
 }
 
@@ -81,6 +98,13 @@ pub struct StepRecord<'a> {
     pub diagnostics: &'a [f64],
     /// The controller, after its step (e.g. to look at the QPs it solved).
     pub controller: &'a dyn Controller,
+    /// Whether an injected fault acted in this period.
+    pub fault_active: bool,
+    /// What the watchdog did: 0 nothing, 1 replaced a failed step (error or non-finite torque),
+    /// 2 replaced an overrun step.
+    pub watchdog: u8,
+    /// The controller's error of this period, if it failed.
+    pub controller_error: Option<&'a str>,
 }
 
 impl std::fmt::Debug for StepRecord<'_> {
@@ -152,6 +176,13 @@ impl ClosedLoop<'_> {
                 });
             }
         }
+        let n = self.plant.model().nv();
+        for f in &s.faults {
+            f.check(n)?;
+        }
+        if let Some(w) = &s.watchdog {
+            w.check(n)?;
+        }
         if self.controller.nv() != self.plant.model().nv() {
             return Err(SimError::Setting {
                 field: "controller",
@@ -207,6 +238,13 @@ impl ClosedLoop<'_> {
             .iter()
             .map(|j| (j.limits.lower, j.limits.upper, j.limits.velocity))
             .collect();
+        let mut delivered = Measurement::zeros(n);
+        let mut last_safe = vec![0.0; n];
+        last_safe.copy_from_slice(self.plant.applied_torque());
+        let mut last_v = vec![0.0; n];
+        let mut failing_since: Option<f64> = None;
+        let mut error_text = String::with_capacity(256);
+        let mut jitter_rng = ChaCha8Rng::seed_from_u64(self.settings.seed ^ 0x6a17);
         self.controller.reset();
         self.sensors.reset();
         for k in 0..steps {
@@ -248,31 +286,99 @@ impl ClosedLoop<'_> {
                     });
                 }
             }
+            // Encoder faults act before the sensors (the differentiator sees them).
+            let mut fault_active = false;
+            for j in 0..n {
+                let mut bias = 0.0;
+                for f in self.settings.faults.iter().filter(|f| f.joint == j && f.active(t)) {
+                    if let FaultKind::EncoderBias { magnitude } = f.kind {
+                        bias += magnitude;
+                        fault_active = true;
+                    }
+                }
+                self.sensors.set_bias(j, bias);
+            }
             let meas = self.sensors.measure(t, self.plant.q(), self.plant.applied_torque(), dt)?;
+            let stale = self.settings.faults.iter().any(|f| f.kind == FaultKind::Stale && f.active(t));
+            if !stale || k == 0 {
+                delivered.clone_from(meas);
+            }
+            fault_active |= stale;
+            for f in self.settings.faults.iter().filter(|f| f.active(t)) {
+                if let FaultKind::NonFinite { field, value } = f.kind {
+                    let target = match field {
+                        MeasuredField::Q => &mut delivered.q,
+                        MeasuredField::V => &mut delivered.v,
+                        MeasuredField::A => &mut delivered.a,
+                        MeasuredField::TauPrev => &mut delivered.tau_prev,
+                    };
+                    target[f.joint] = value;
+                    fault_active = true;
+                }
+            }
+            if delivered.v.iter().all(|x| x.is_finite()) {
+                last_v.copy_from_slice(delivered.v.as_slice());
+            }
             self.reference.sample(t, &mut sample);
             for (i, p) in sample.preview.iter_mut().enumerate() {
                 self.reference.sample(t + (i + 1) as f64 * dt, p);
             }
             let start = Instant::now();
-            let result = self.controller.step(meas, &sample);
+            let result = self.controller.step(&delivered, &sample);
             let step_time_ns = start.elapsed().as_nanos() as u64;
-            match result {
-                Ok(tau) => command.copy_from_slice(tau.as_slice()),
-                Err(e) => return Ok(LoopStatus::Failed { time: t, reason: format!("controller: {e}") }),
+            error_text.clear();
+            let mut failed = match result {
+                Ok(tau) => {
+                    command.copy_from_slice(tau.as_slice());
+                    match command.iter().position(|x| !x.is_finite()) {
+                        Some(i) => {
+                            error_text.push_str("controller commanded a non-finite torque on joint ");
+                            error_text.push_str(&i.to_string());
+                            1
+                        }
+                        None => 0,
+                    }
+                }
+                Err(e) => {
+                    use std::fmt::Write as _;
+                    let _ = write!(error_text, "controller: {e}");
+                    1
+                }
+            };
+            if failed == 0 {
+                if let Some(d) = self.settings.watchdog.as_ref().and_then(|w| w.deadline_us) {
+                    if step_time_ns as f64 / 1000.0 > d {
+                        failed = 2;
+                    }
+                }
             }
-            if let Some(i) = command.iter().position(|x| !x.is_finite()) {
-                return Ok(LoopStatus::Failed {
-                    time: t,
-                    reason: format!("controller commanded a non-finite torque on joint {i}"),
-                });
-            }
+            let watchdog_action = match (&self.settings.watchdog, failed) {
+                (_, 0) => {
+                    last_safe.copy_from_slice(&command);
+                    failing_since = None;
+                    0
+                }
+                (None, _) => return Ok(LoopStatus::Failed { time: t, reason: error_text.clone() }),
+                (Some(w), code) => {
+                    let since = t - *failing_since.get_or_insert(t);
+                    w.command(&last_safe, &last_v, since, &mut command);
+                    code
+                }
+            };
             self.controller.diagnostics(&mut diagnostics);
             self.disturbances.evaluate(t, dt, &mut external);
             self.plant.set_external_torque(&external)?;
             // The record shows the state at t, before the period is simulated.
             q_now.copy_from_slice(self.plant.q());
             v_now.copy_from_slice(self.plant.v());
-            match self.plant.step(&command, dt) {
+            let mut period = dt;
+            for f in self.settings.faults.iter().filter(|f| f.active(t)) {
+                if let FaultKind::Jitter { fraction } = f.kind {
+                    period = dt * (1.0 + fraction * (2.0 * jitter_rng.gen::<f64>() - 1.0));
+                    fault_active = true;
+                }
+            }
+            match self.plant.step(&command, period) {
                 Ok(()) => {}
                 Err(SimError::Diverged { time, joint }) => {
                     return Ok(LoopStatus::Diverged {
@@ -287,7 +393,7 @@ impl ClosedLoop<'_> {
                 time: t,
                 q_true: &q_now,
                 v_true: &v_now,
-                measurement: self.sensors.last(),
+                measurement: &delivered,
                 reference: &sample,
                 tau_command: &command,
                 tau_applied: self.plant.applied_torque(),
@@ -295,6 +401,9 @@ impl ClosedLoop<'_> {
                 step_time_ns,
                 diagnostics: &diagnostics,
                 controller: self.controller.as_ref(),
+                fault_active,
+                watchdog: watchdog_action,
+                controller_error: (watchdog_action != 0).then_some(error_text.as_str()),
             });
         }
         Ok(LoopStatus::Ok)

@@ -12,6 +12,7 @@
 mod closed_loop;
 mod disturbance;
 mod error;
+mod fault;
 mod plant;
 pub mod reference;
 mod sensor;
@@ -19,5 +20,6 @@ mod sensor;
 pub use closed_loop::{ClosedLoop, LoopSettings, LoopStatus, PayloadAction, PayloadEvent, StepRecord};
 pub use disturbance::{Disturbance, DisturbanceKind, Disturbances};
 pub use error::{SimError, SimResult};
+pub use fault::{Fault, FaultKind, MeasuredField, SafeAction, Watchdog};
 pub use plant::{Friction, Plant, PlantSettings};
 pub use sensor::{Differentiation, SensorSettings, Sensors};

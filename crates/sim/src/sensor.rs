@@ -68,6 +68,9 @@ pub struct Sensors {
     q2: DVector<f64>,
     samples: u64,
     meas: Measurement,
+    /// Added to each encoder's reading before quantization (fault injection: an offset jump or a
+    /// spike is seen by the differentiator, as on hardware).
+    bias: Vec<f64>,
 }
 
 impl Sensors {
@@ -98,6 +101,7 @@ impl Sensors {
             q2: DVector::zeros(n),
             samples: 0,
             meas: Measurement::zeros(n),
+            bias: vec![0.0; n],
         })
     }
 
@@ -105,6 +109,15 @@ impl Sensors {
     pub fn reset(&mut self) {
         self.samples = 0;
         self.rng = ChaCha8Rng::seed_from_u64(self.settings.seed);
+        self.bias.fill(0.0);
+    }
+
+    /// Encoder bias of joint `i` from the next sample on (rad or m; 0 = none). Out-of-range
+    /// joints are ignored.
+    pub fn set_bias(&mut self, i: usize, bias: f64) {
+        if let Some(b) = self.bias.get_mut(i) {
+            *b = bias;
+        }
     }
 
     /// Sample the true positions `q_true` at `time` (period `dt`); `tau_prev` is the torque
@@ -135,7 +148,7 @@ impl Sensors {
             } else {
                 0.0
             };
-            let raw = q_true[i] + noise;
+            let raw = q_true[i] + noise + self.bias[i];
             let step = self.settings.quantization[i];
             m.q[i] = if step > 0.0 { (raw / step).round() * step } else { raw };
             m.tau_prev[i] = tau_prev[i];

@@ -7,6 +7,7 @@ mod bench;
 mod compare;
 mod demo;
 mod dissertation;
+mod faults;
 mod inspect;
 mod reproduce;
 mod run;
@@ -42,6 +43,8 @@ enum Command {
     Compare(compare::Args),
     /// Table 4.4 (properties of OSF, TDEOSF, HQP, HIMPC) computed from Chapter 4 runs.
     Table44(table44::Args),
+    /// Every injected fault against every controller: the fault table of docs/RELIABILITY.md.
+    Faults(faults::Args),
 }
 
 /// An error for the user, with the exit code it maps to.
@@ -82,6 +85,7 @@ fn main() -> ExitCode {
         Command::Sweep(a) => sweep::run(&a),
         Command::Compare(a) => compare::run(&a),
         Command::Table44(a) => table44::run(&a),
+        Command::Faults(a) => faults::run(&a),
         Command::Reproduce(a) => reproduce::run(&a),
         Command::Bench(a) => bench::run(&a),
     };

@@ -1,0 +1,146 @@
+//! `tdectl faults`: every fault of issue 9 against every controller, each a 3 s closed loop with
+//! the fault at 1 s and the watchdog holding the last good torque — the table of
+//! docs/RELIABILITY.md, computed.
+//!
+//! Outcome of a run (from the true state, so that a corrupted measurement does not count as an
+//! error): **unsafe** if a command was ever non-finite or beyond the torque limit (never
+//! expected); **stopped safely** if the run ended diverged or failed; **recovered** if it ran to
+//! the end with the RMS error of the true state at most twice that of the same controller
+//! without the fault; **degraded** otherwise. The number of periods the watchdog replaced is given
+//! beside it.
+
+use crate::batch::{self, Job};
+use crate::scenario_file;
+use crate::CliError;
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Where the runs go.
+    #[arg(long, default_value = "runs/faults")]
+    out: PathBuf,
+    /// Print JSON instead of the Markdown table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// (name, scenario file, is a QP controller with `max_iterations`).
+fn controllers() -> Vec<(&'static str, (&'static str, &'static str), bool)> {
+    vec![
+        ("ibs", scenario_file!("ch2/table2.1-ibs"), false),
+        ("aismc", scenario_file!("ch2/table2.1-aismc"), false),
+        ("asmc", scenario_file!("ch2/table2.1-asmc"), false),
+        ("abs", scenario_file!("ch2/table2.1-abs"), false),
+        ("tdc", scenario_file!("ch3/s1-tdc"), false),
+        ("tsmc", scenario_file!("ch3/s1-tsmc"), false),
+        ("impc", scenario_file!("ch3/s1-impc"), true),
+        ("osf", scenario_file!("ch4/rt1-osf"), false),
+        ("tdeosf", scenario_file!("ch4/rt1-tdeosf"), false),
+        ("hqp", scenario_file!("ch4/rt1-hqp"), false),
+        ("hiqp", scenario_file!("ch4/rt1-hiqp"), true),
+        ("himpc", scenario_file!("ch4/rt1-himpc"), true),
+    ]
+}
+
+/// (id, description, overrides; `None` when the fault does not apply to the controller).
+fn faults(task_space: bool, qp: bool) -> Vec<(&'static str, &'static str, Option<Vec<String>>)> {
+    let f = |s: &str| Some(vec![format!("faults=[{s}]")]);
+    // A start outside the position limits: planar3's sinusoid starts at q3 = 0.6 rad, RT1 at
+    // q2 = 90°, q3 = −90°.
+    let outside = if task_space { "limits.position=1.0" } else { "limits.position=0.5" };
+    vec![
+        ("none", "no fault (the baseline)", Some(vec![])),
+        ("nan_q", "NaN in q of joint 2 for 5 ms", f(r#"{kind = "nan", field = "q", joint = 1, start = 1.0, duration = 0.005}"#)),
+        ("inf_tau", "+∞ in the reported torque of joint 1, one sample", f(r#"{kind = "inf", field = "tau_prev", joint = 0, start = 1.0}"#)),
+        ("spike", "encoder spike of 0.05 rad on joint 3, one sample", f(r#"{kind = "spike", joint = 2, start = 1.0, magnitude = 0.05}"#)),
+        ("offset", "encoder offset jump of 0.01 rad on joint 1", f(r#"{kind = "offset", joint = 0, start = 1.0, magnitude = 0.01}"#)),
+        ("drop", "10 samples dropped (stale measurement)", f(r#"{kind = "drop", start = 1.0, duration = 0.01}"#)),
+        ("jitter", "sampling jitter ±20 % from 1 s", f(r#"{kind = "jitter", fraction = 0.2, start = 1.0}"#)),
+        ("impulse", "torque impulse of 5 N·m for 20 ms on joint 1", Some(vec![r#"plant.disturbance=[{kind = "impulse", joint = 0, start = 1.0, magnitude = 5.0, width = 0.02}]"#.into()])),
+        ("payload", "0.5 kg attached at 1 s, dropped at 2 s", Some(vec![r#"plant.payload=[{frame = "ee", mass = 0.5, time = 1.0, drop_at = 2.0}]"#.into()])),
+        ("outside", "start outside the position limits (infeasible state constraints)", Some(vec![outside.into()])),
+        ("qp_cap", "QP iteration cap of 1 per solve", qp.then(|| vec!["controller.max_iterations=1".into()])),
+    ]
+}
+
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let ctrls = controllers();
+    let mut jobs = Vec::new();
+    for (c, file, qp) in &ctrls {
+        for (id, _, set) in faults(c.contains("osf") || c.contains("qp") || c.contains("himpc"), *qp) {
+            if let Some(set) = set {
+                let mut o: Vec<String> = vec![
+                    "duration=3.0".into(),
+                    r#"watchdog={action = "hold"}"#.into(),
+                    "plant.payload=[]".into(),
+                ];
+                o.extend(set);
+                jobs.push(Job::new(format!("{c}-{id}"), *file, &o));
+            }
+        }
+    }
+    let loaded = batch::check(&jobs)?;
+    let done = batch::run(&jobs, loaded, &args.out, None, !args.json)?;
+    let fault_list = faults(false, true);
+    let mut rows = Vec::new();
+    let mut cells_json = Vec::new();
+    for (c, _, _) in &ctrls {
+        let base = done.get(&format!("{c}-none")).and_then(|d| d.summary.clone());
+        let mut row = vec![c.to_uppercase()];
+        for (id, _, _) in &fault_list {
+            let cell = match done.get(&format!("{c}-{id}")) {
+                None => ("n/a".to_string(), json!(null)),
+                Some(d) => match &d.summary {
+                    None => {
+                        (format!("error: {}", d.error.clone().unwrap_or_default()), json!({"error": d.error}))
+                    }
+                    Some(s) => {
+                        let wd = s.watchdog.as_ref().map_or(0, |w| w.failed_periods + w.overrun_periods);
+                        let ratio = base.as_ref().map_or(f64::NAN, |b| {
+                            s.rms_true
+                                .iter()
+                                .zip(&b.rms_true)
+                                .map(|(x, y)| x / y.max(1e-12))
+                                .fold(0.0, f64::max)
+                        });
+                        let outcome = if !s.torque_finite || s.max_torque_ratio > 1.0 + 1e-9 {
+                            "UNSAFE"
+                        } else if s.status != "ok" {
+                            "stopped safely"
+                        } else if ratio <= 2.0 {
+                            "recovered"
+                        } else {
+                            "degraded"
+                        };
+                        let text =
+                            if wd > 0 { format!("{outcome} (watchdog {wd})") } else { outcome.to_string() };
+                        (
+                            text,
+                            json!({"outcome": outcome, "status": s.status, "status_detail": s.status_detail,
+                                   "rms_true_ratio": ratio, "watchdog_periods": wd,
+                                   "max_torque_ratio": s.max_torque_ratio, "torque_finite": s.torque_finite}),
+                        )
+                    }
+                },
+            };
+            row.push(cell.0);
+            cells_json.push(json!({"controller": c, "fault": id, "result": cell.1}));
+        }
+        rows.push(row);
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&json!({"runs": cells_json})).expect("finite"));
+        return Ok(());
+    }
+    println!("| controller | {} |", fault_list.iter().map(|(id, _, _)| *id).collect::<Vec<_>>().join(" | "));
+    println!("|---|{}", "---|".repeat(fault_list.len()));
+    for r in rows {
+        println!("| {} |", r.join(" | "));
+    }
+    println!();
+    for (id, what, _) in &fault_list {
+        println!("- `{id}`: {what}");
+    }
+    Ok(())
+}
