@@ -4,6 +4,8 @@
 //! attribute, its value and the line (see docs/DEPENDENCIES.md). Supported: `revolute`,
 //! `continuous`, `prismatic` and `fixed` joints; Drake's `<drake:rotor_inertia>` and
 //! `<drake:gear_ratio>` inside `<transmission><actuator>` for rotor (armature) inertia.
+//! Finite but implausible numbers are rejected at their element (origins beyond ±1e3 m or
+//! ±1e3 rad, masses above 1e6 kg) rather than as NaN far downstream.
 
 use crate::error::{ModelError, Result};
 use crate::spatial::{Mat3, Placement, Vec3};
@@ -95,6 +97,13 @@ pub struct UrdfRobot {
     pub armature: Vec<(String, f64)>,
 }
 
+/// Largest magnitude accepted for an `<origin xyz>` entry: (value, unit, what it is).
+const MAX_LENGTH: (f64, &str, &str) = (1e3, "m", "length");
+/// Largest magnitude accepted for an `<origin rpy>` entry.
+const MAX_ANGLE: (f64, &str, &str) = (1e3, "rad", "angle");
+/// Largest accepted `<mass value>`.
+const MAX_MASS: (f64, &str, &str) = (1e6, "kg", "link mass");
+
 fn line_of(doc: &roxmltree::Document, node: Node) -> u32 {
     doc.text_pos_at(node.range().start).row
 }
@@ -155,13 +164,36 @@ impl<'a, 'i> Ctx<'a, 'i> {
         }
     }
 
+    /// `numbers`, each also at most `max` in magnitude: finite but absurd values (1e300) would
+    /// overflow in the kinematics and surface far from the element that caused them.
+    fn bounded<const N: usize>(
+        &self,
+        node: Node,
+        what: &str,
+        attr: &str,
+        default: Option<[f64; N]>,
+        (max, unit, quantity): (f64, &str, &str),
+    ) -> Result<[f64; N]> {
+        let out = self.numbers::<N>(node, what, attr, default)?;
+        if let Some(k) = out.iter().position(|x| x.abs() > max) {
+            let text = node.attribute(attr).unwrap_or("");
+            let tok = text.split_whitespace().nth(k).unwrap_or("");
+            return Err(self.err(
+                node,
+                format!("{what} {attr}=\"{text}\""),
+                format!("'{tok}' is beyond ±{max:e} {unit}, not a plausible {quantity}"),
+            ));
+        }
+        Ok(out)
+    }
+
     fn origin(&self, parent: Node, what: &str) -> Result<Placement> {
         match child(parent, "origin") {
             None => Ok(Placement::identity()),
             Some(o) => {
                 let w = format!("{what} <origin>");
-                let xyz = self.numbers::<3>(o, &w, "xyz", Some([0.0; 3]))?;
-                let rpy = self.numbers::<3>(o, &w, "rpy", Some([0.0; 3]))?;
+                let xyz = self.bounded::<3>(o, &w, "xyz", Some([0.0; 3]), MAX_LENGTH)?;
+                let rpy = self.bounded::<3>(o, &w, "rpy", Some([0.0; 3]), MAX_ANGLE)?;
                 Ok(Placement::from_xyz_rpy(xyz, rpy))
             }
         }
@@ -186,6 +218,13 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 mass_node,
                 format!("link '{link}' {}", written(mass_node)),
                 "mass must be positive (a massless link has mass 0 and zero inertia, or no <inertial>)",
+            ));
+        }
+        if mass > MAX_MASS.0 {
+            return Err(self.err(
+                mass_node,
+                format!("link '{link}' {}", written(mass_node)),
+                format!("mass beyond {:e} {}, not a plausible {}", MAX_MASS.0, MAX_MASS.1, MAX_MASS.2),
             ));
         }
         if !all_zero {

@@ -1,0 +1,173 @@
+//! The bad-input corpus (tests/corpus/, issue 9): every URDF and scenario file there must be
+//! rejected by the binary with exit code 2, a message naming the field and the value (the
+//! substrings of tests/corpus/expected.toml), nothing on stdout, no panic and no output
+//! directory; plus command-line misuse. Every corpus file must have an expectation.
+//!
+//! Cases listed under `[known_gaps]` are run and reported with `eprintln!`, but do not fail.
+
+mod common;
+use common::{assert_bad_input, root, tdectl};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The frame and state `inspect` is given: valid for the two-joint robot the URDF cases start from.
+const FRAME: &str = "link1";
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Expected {
+    urdf: BTreeMap<String, Vec<String>>,
+    scenario: BTreeMap<String, Vec<String>>,
+    #[serde(default)]
+    known_gaps: BTreeMap<String, String>,
+}
+
+fn corpus() -> PathBuf {
+    root().join("tests/corpus")
+}
+
+fn expected() -> Expected {
+    let path = corpus().join("expected.toml");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The file names in `tests/corpus/<dir>/`, sorted.
+fn files(dir: &str) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(corpus().join(dir))
+        .unwrap_or_else(|e| panic!("tests/corpus/{dir}: {e}"))
+        .map(|e| e.unwrap())
+        .filter(|e| e.file_type().unwrap().is_file())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// A fresh, empty scratch directory under the target directory (inside the repository).
+fn scratch(name: &str) -> PathBuf {
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("corpus-{}", std::process::id())).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Why `args` does not behave as bad input mentioning `must_mention` (None if it does);
+/// `out_dir`, if given, must not exist afterwards.
+fn check(args: &[&str], must_mention: &[String], out_dir: Option<&Path>) -> Option<String> {
+    let out = tdectl(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    let mut problems = Vec::new();
+    if out.status.code() != Some(2) {
+        problems.push(format!("exit code {:?}, expected 2", out.status.code()));
+    }
+    if !out.stdout.is_empty() {
+        problems.push(format!("wrote {} bytes to stdout", out.stdout.len()));
+    }
+    if err.contains("panicked") {
+        problems.push("panicked".to_string());
+    }
+    for m in must_mention {
+        if !err.contains(m.as_str()) {
+            problems.push(format!("'{m}' not in the message"));
+        }
+    }
+    if let Some(d) = out_dir.filter(|d| d.exists()) {
+        problems.push(format!("created {}", d.display()));
+    }
+    (!problems.is_empty()).then(|| format!("{}; stderr: {}", problems.join(", "), err.trim_end()))
+}
+
+/// Every file of `dir` against its expectations; `args` builds the command line of one file.
+fn run_corpus(dir: &str, table: &BTreeMap<String, Vec<String>>, args: impl Fn(&str, &Path) -> Vec<String>) {
+    let exp = expected();
+    let names = files(dir);
+    let missing: Vec<&String> = names.iter().filter(|n| !table.contains_key(*n)).collect();
+    assert!(
+        missing.is_empty(),
+        "tests/corpus/{dir}: files without an expectation in expected.toml: {missing:?}"
+    );
+    let stale: Vec<&String> = table.keys().filter(|k| !names.contains(k)).collect();
+    assert!(stale.is_empty(), "expected.toml [{dir}]: entries without a file: {stale:?}");
+    let mut failures = Vec::new();
+    for name in &names {
+        let path = corpus().join(dir).join(name);
+        let tmp = scratch(&format!("{dir}-{name}"));
+        let out_dir = tmp.join("x");
+        let argv = args(path.to_str().unwrap(), &out_dir);
+        let argv: Vec<&str> = argv.iter().map(String::as_str).collect();
+        let result = check(&argv, &table[name], Some(&out_dir));
+        let key = format!("{dir}/{name}");
+        match (result, exp.known_gaps.get(&key)) {
+            (None, None) => {}
+            (None, Some(_)) => {
+                eprintln!("known gap {key} now behaves: remove it from [known_gaps] and the README")
+            }
+            (Some(why), Some(gap)) => eprintln!("SKIPPED known gap {key} ({gap}): {why}"),
+            (Some(why), None) => failures.push(format!("{key}: {why}")),
+        }
+    }
+    assert!(failures.is_empty(), "{} corpus case(s) failed:\n{}", failures.len(), failures.join("\n"));
+}
+
+#[test]
+fn known_gaps_name_corpus_files() {
+    for key in expected().known_gaps.keys() {
+        assert!(corpus().join(key).is_file(), "[known_gaps] \"{key}\" is not a corpus file");
+    }
+}
+
+#[test]
+fn every_urdf_is_rejected_naming_the_element_and_value() {
+    let state = corpus().join("state.json");
+    let state = state.to_str().unwrap().to_string();
+    // The state and frame are valid: a URDF that loaded would be evaluated and succeed.
+    run_corpus("urdf", &expected().urdf, |file, _| {
+        ["inspect", "--robot", file, "--frame", FRAME, "--state", &state].map(String::from).to_vec()
+    });
+}
+
+#[test]
+fn every_scenario_is_rejected_naming_the_key_and_value() {
+    run_corpus("scenario", &expected().scenario, |file, out| {
+        ["run", file, "--out", out.to_str().unwrap()].map(String::from).to_vec()
+    });
+}
+
+#[test]
+fn command_line_misuse_exits_2() {
+    let scenario = root().join("scenarios/planar3-pd-setpoint.toml");
+    let s = scenario.to_str().unwrap();
+    let tmp = scratch("cli");
+    let out = tmp.join("x");
+    let o = out.to_str().unwrap();
+    let missing_run = tmp.join("no-such-run");
+    let qp = tmp.join("qp.jsonl");
+
+    assert_bad_input(&["frobnicate"], &["unrecognized subcommand", "frobnicate"]);
+    assert_bad_input(&["run"], &["required", "<SCENARIO>"]);
+    assert_bad_input(&["inspect", "--robot", "planar3"], &["required", "--state"]);
+    assert_bad_input(&["run", s, "--out", o, "--set", "duration"], &["--set", "duration", "key.path=value"]);
+    assert_bad_input(&["run", s, "--out", o, "--dump-steps", "0..10"], &["required", "--dump-qp"]);
+    assert_bad_input(
+        &["run", s, "--out", o, "--dump-qp", qp.to_str().unwrap(), "--dump-steps", "10..2"],
+        &["--dump-steps", "10..2"],
+    );
+    assert_bad_input(&["bench", s, "--repeat", "0"], &["--repeat 0"]);
+    assert_bad_input(
+        &[
+            "compare",
+            missing_run.to_str().unwrap(),
+            "--columns",
+            "e0",
+            "--out",
+            tmp.join("c.png").to_str().unwrap(),
+        ],
+        &["no-such-run", "No such file"],
+    );
+    assert_bad_input(&["reproduce", "--only", "nope", "--out", o], &["--only nope", "no such experiment"]);
+    for p in [&out, &qp, &tmp.join("c.png")] {
+        assert!(!p.exists(), "misuse created {}", p.display());
+    }
+}
