@@ -2,8 +2,8 @@
 //!
 //! Not from the dissertation: the simplest controller, used to test the simulator and runner.
 
-use crate::common::check_positive;
-use crate::error::{ControlError, ControlResult};
+use crate::common::{check_positive, joint_target};
+use crate::error::ControlResult;
 use crate::interface::{Controller, Measurement, ReferenceSample};
 use nalgebra::DVector;
 
@@ -51,20 +51,13 @@ impl Controller for Pd {
     fn step(&mut self, meas: &Measurement, reference: &ReferenceSample) -> ControlResult<&DVector<f64>> {
         let n = self.tau.len();
         meas.check(n)?;
-        let target = reference.joint.as_ref().ok_or_else(|| ControlError::Input {
-            field: "reference.joint",
-            reason: "the PD controller needs a joint-space reference".into(),
-        })?;
-        if target.q.len() != n || target.v.len() != n {
-            return Err(ControlError::Input {
-                field: "reference.joint",
-                reason: format!("length {}, expected {n}", target.q.len()),
-            });
-        }
+        // Checks the sizes and that q, v and a are finite (a is unused, but a non-finite reference
+        // is an input error for every controller).
+        let target = joint_target(reference, n, "the PD controller")?;
         for i in 0..n {
             let c = &self.config;
             let u = c.kp[i] * (target.q[i] - meas.q[i]) + c.kd[i] * (target.v[i] - meas.v[i]);
-            // A non-finite reference must not reach the motors.
+            // Finite inputs with huge gains could still overflow: never command that.
             self.tau[i] = if u.is_finite() { u.clamp(-c.torque_limit[i], c.torque_limit[i]) } else { 0.0 };
         }
         Ok(&self.tau)
