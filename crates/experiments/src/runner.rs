@@ -463,6 +463,21 @@ type Limits = (Vec<(f64, f64)>, Vec<f64>, Vec<f64>);
 
 fn limits(s: &Scenario, model: &Model) -> ExperimentResult<Limits> {
     let n = model.nv();
+    for (key, spec) in [
+        ("limits.position", &s.limits.position),
+        ("limits.velocity", &s.limits.velocity),
+        ("limits.torque", &s.limits.torque),
+    ] {
+        if let Some(v) = spec {
+            if let Some(x) = v.expand(key, n)?.into_iter().find(|x| !(x.is_finite() && *x > 0.0)) {
+                return Err(ExperimentError::Scenario {
+                    key: key.into(),
+                    value: format!("{x}"),
+                    reason: "every limit must be positive and finite".into(),
+                });
+            }
+        }
+    }
     let position = match &s.limits.position {
         Some(v) => v.expand("limits.position", n)?.into_iter().map(|p| (-p, p)).collect(),
         None => model.position_limits().collect(),

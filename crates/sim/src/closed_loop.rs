@@ -301,7 +301,12 @@ impl ClosedLoop<'_> {
             let meas = self.sensors.measure(t, self.plant.q(), self.plant.applied_torque(), dt)?;
             let stale = self.settings.faults.iter().any(|f| f.kind == FaultKind::Stale && f.active(t));
             if !stale || k == 0 {
-                delivered.clone_from(meas);
+                // Field by field: a derived clone_from would allocate.
+                delivered.time = meas.time;
+                delivered.q.copy_from(&meas.q);
+                delivered.v.copy_from(&meas.v);
+                delivered.a.copy_from(&meas.a);
+                delivered.tau_prev.copy_from(&meas.tau_prev);
             }
             fault_active |= stale;
             for f in self.settings.faults.iter().filter(|f| f.active(t)) {

@@ -75,6 +75,7 @@ pub fn run(
     out: &Path,
     threads: Option<usize>,
     progress: bool,
+    plots: bool,
 ) -> Result<HashMap<String, Done>, CliError> {
     let bar = if progress { ProgressBar::new(jobs.len() as u64) } else { ProgressBar::hidden() };
     bar.set_style(
@@ -90,7 +91,7 @@ pub fn run(
             .into_par_iter()
             .map(|l| {
                 let dir = out.join(&l.name);
-                let r = run_scenario(&l, &RunOptions::new(dir.clone(), true));
+                let r = run_scenario(&l, &RunOptions::new(dir.clone(), plots));
                 bar.set_message(l.name.clone());
                 bar.inc(1);
                 let clamped = RunLog::read_csv(&dir.join("log.csv"))

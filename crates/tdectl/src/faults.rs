@@ -81,7 +81,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         }
     }
     let loaded = batch::check(&jobs)?;
-    let done = batch::run(&jobs, loaded, &args.out, None, !args.json)?;
+    let done = batch::run(&jobs, loaded, &args.out, None, !args.json, false)?;
     let fault_list = faults(false, true);
     let mut rows = Vec::new();
     let mut cells_json = Vec::new();

@@ -1365,7 +1365,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         jobs.len(),
         if args.quick { " (quick: 2 s each)" } else { "" }
     );
-    let done = batch::run(&jobs, loaded, &out.join("runs"), args.jobs, true)?;
+    let done = batch::run(&jobs, loaded, &out.join("runs"), args.jobs, true, true)?;
     let img = out.join("img");
     let ctx = Ctx { done: &done, data: &data, img: &img, quick: args.quick };
     let sections: Vec<Section> = ids.iter().map(|id| evaluate(id, &ctx)).collect();

@@ -85,7 +85,7 @@ fn level1_rms(s: &Summary) -> Vec<f64> {
 pub fn compute(out: &Path) -> Result<(Vec<Property>, Runs), CliError> {
     let jobs = jobs(&[]);
     let loaded = batch::check(&jobs)?;
-    let done = batch::run(&jobs, loaded, out, None, false)?;
+    let done = batch::run(&jobs, loaded, out, None, false, false)?;
     let props = evaluate(&done);
     let runs = done.into_iter().filter_map(|(n, d)| d.summary.map(|s| (n, s))).collect();
     Ok((props, runs))
