@@ -847,6 +847,10 @@ fn positive(key: &str, v: f64) -> ExperimentResult<()> {
 }
 
 /// The checks that do not need the robot.
+/// The most sampling periods one run may have (16.7 min at 1 kHz; the log of such a run is a few
+/// hundred MB).
+pub const MAX_STEPS: f64 = 1e6;
+
 fn check_numbers(s: &Scenario) -> ExperimentResult<()> {
     positive("duration", s.duration)?;
     positive("sample_time", s.sample_time)?;
@@ -855,6 +859,26 @@ fn check_numbers(s: &Scenario) -> ExperimentResult<()> {
             key: "sample_time".into(),
             value: format!("{}", s.sample_time),
             reason: format!("longer than the duration {}", s.duration),
+        });
+    }
+    // Every period is logged (preallocated) and the reference is checked at every period:
+    // bound the run so that a typo cannot ask for years of simulation or gigabytes of log.
+    let steps = s.duration / s.sample_time;
+    if steps > MAX_STEPS {
+        return Err(ExperimentError::Scenario {
+            key: "duration".into(),
+            value: format!("{}", s.duration),
+            reason: format!(
+                "{steps:.3e} periods of {} s; at most {MAX_STEPS:.0e} per run (split it, or lengthen sample_time)",
+                s.sample_time
+            ),
+        });
+    }
+    if s.plant.substeps > 10_000 {
+        return Err(ExperimentError::Scenario {
+            key: "plant.substeps".into(),
+            value: format!("{}", s.plant.substeps),
+            reason: "at most 10000 per period".into(),
         });
     }
     if s.plant.substeps == 0 {
