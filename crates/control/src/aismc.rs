@@ -110,6 +110,8 @@ pub struct Aismc {
     rho: DVector<f64>,
     r: DVector<f64>,
     tau: DVector<f64>,
+    /// The last command had to be clamped (or a non-finite entry replaced): degraded operation.
+    clamped: bool,
 }
 
 /// f_BF(x) = ϖ|x|/(ϖ − |x|) (2.27), for |x| < ϖ.
@@ -182,6 +184,7 @@ impl Aismc {
             s: z.clone(),
             rho: z.clone(),
             tau: z,
+            clamped: false,
         })
     }
 
@@ -256,6 +259,7 @@ impl Controller for Aismc {
         self.rho.fill(0.0);
         self.r.fill(self.c.r0);
         self.tau.fill(0.0);
+        self.clamped = false;
     }
 
     fn step(&mut self, meas: &Measurement, reference: &ReferenceSample) -> ControlResult<&DVector<f64>> {
@@ -294,7 +298,7 @@ impl Controller for Aismc {
             self.integrand[i] = -self.c.k1[i] * self.x[i] + self.x[n + i];
             self.integrand[n + i] = -self.c.k2[i] * self.x[n + i] + g[i] * self.u_noi[i];
         }
-        clamp_torque(&mut self.tau, &self.c.torque_limit, &meas.tau_prev);
+        self.clamped = clamp_torque(&mut self.tau, &self.c.torque_limit, &meas.tau_prev);
         Ok(&self.tau)
     }
 
@@ -303,6 +307,7 @@ impl Controller for Aismc {
         let mut v: Vec<String> = (0..n).map(|i| format!("s{i}")).collect();
         v.extend((0..n).map(|i| format!("rho{i}")));
         v.extend((0..n).map(|i| format!("r{i}")));
+        v.push("clamped".into());
         v
     }
 
@@ -311,6 +316,7 @@ impl Controller for Aismc {
         out[..n].copy_from_slice(self.s.as_slice());
         out[n..2 * n].copy_from_slice(self.rho.as_slice());
         out[2 * n..3 * n].copy_from_slice(self.r.as_slice());
+        out[3 * n] = f64::from(u8::from(self.clamped));
     }
 }
 
