@@ -337,8 +337,10 @@ impl ClosedLoop<'_> {
                     command.copy_from_slice(tau.as_slice());
                     match command.iter().position(|x| !x.is_finite()) {
                         Some(i) => {
-                            error_text.push_str("controller commanded a non-finite torque on joint ");
-                            error_text.push_str(&i.to_string());
+                            use std::fmt::Write as _;
+                            // Into the preallocated buffer: no allocation on this path either.
+                            let _ =
+                                write!(error_text, "controller commanded a non-finite torque on joint {i}");
                             1
                         }
                         None => 0,
