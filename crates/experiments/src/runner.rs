@@ -393,14 +393,12 @@ fn faults(s: &Scenario) -> ExperimentResult<Vec<Fault>> {
         .enumerate()
         .map(|(i, f)| {
             Ok(match f {
-                FaultSpec::Nan { field: fl, joint, start, duration } => Fault {
-                    kind: FaultKind::NonFinite { field: field(fl, i)?, value: f64::NAN },
-                    joint: *joint,
-                    start: *start,
-                    duration: duration.unwrap_or(one),
-                },
-                FaultSpec::Inf { field: fl, joint, start, duration } => Fault {
-                    kind: FaultKind::NonFinite { field: field(fl, i)?, value: f64::INFINITY },
+                FaultSpec::Nan { field: fl, joint, start, duration }
+                | FaultSpec::Inf { field: fl, joint, start, duration } => Fault {
+                    kind: FaultKind::NonFinite {
+                        field: field(fl, i)?,
+                        value: if matches!(f, FaultSpec::Nan { .. }) { f64::NAN } else { f64::INFINITY },
+                    },
                     joint: *joint,
                     start: *start,
                     duration: duration.unwrap_or(one),

@@ -503,13 +503,19 @@ impl Solver {
 
     /// Replaces Aₑ and C (same shapes as at [`Solver::new`]); keeps the warm-start active set.
     pub fn update_constraints(&mut self, a_eq: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<(), InputError> {
+        self.set_rows(a_eq, c)?;
+        self.load_rows()
+    }
+
+    /// Check and keep [Aₑ; C] (their rows of M are formed by `load_rows`).
+    fn set_rows(&mut self, a_eq: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<(), InputError> {
         check_dims("a_eq", a_eq.shape(), self.me, self.n)?;
         check_dims("c", c.shape(), self.mc, self.n)?;
         check_finite("a_eq", a_eq)?;
         check_finite("c", c)?;
         self.rows.view_mut((0, 0), (self.me, self.n)).copy_from(a_eq);
         self.rows.view_mut((self.me, 0), (self.mc, self.n)).copy_from(c);
-        self.load_rows()
+        Ok(())
     }
 
     /// Columns of mt = L⁻¹ (row k)ᵀ for the rows of Aₑ and C. A sparse row is a combination of
@@ -558,12 +564,7 @@ impl Solver {
         c: &DMatrix<f64>,
     ) -> Result<(), InputError> {
         check_dims("h", h.shape(), self.n, self.n)?;
-        check_dims("a_eq", a_eq.shape(), self.me, self.n)?;
-        check_dims("c", c.shape(), self.mc, self.n)?;
-        check_finite("a_eq", a_eq)?;
-        check_finite("c", c)?;
-        self.rows.view_mut((0, 0), (self.me, self.n)).copy_from(a_eq);
-        self.rows.view_mut((self.me, 0), (self.mc, self.n)).copy_from(c);
+        self.set_rows(a_eq, c)?;
         self.update_hessian(h)
     }
 
