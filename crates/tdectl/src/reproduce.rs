@@ -217,39 +217,26 @@ fn jobs_for(id: &str, o: &[String]) -> Vec<Job> {
                 Job::new(format!("ch3-ts-{ms}ms"), scenario_file!("ch3/s1-impc"), &with(&[&t]))
             })
             .collect(),
-        "ch4-s1" => vec![
-            Job::new("ch4-rt1-osf", scenario_file!("ch4/rt1-osf"), o),
-            Job::new("ch4-rt1-tdeosf", scenario_file!("ch4/rt1-tdeosf"), o),
-            Job::new("ch4-rt1-hqp", scenario_file!("ch4/rt1-hqp"), o),
-            Job::new("ch4-rt1-hiqp", scenario_file!("ch4/rt1-hiqp"), o),
-            Job::new("ch4-rt1-himpc", scenario_file!("ch4/rt1-himpc"), o),
-        ],
-        "ch4-s2" => vec![
-            Job::new("ch4-rt1-hqp", scenario_file!("ch4/rt1-hqp"), o),
-            Job::new("ch4-rt1-himpc", scenario_file!("ch4/rt1-himpc"), o),
-            Job::new("ch4-rt2-osf", scenario_file!("ch4/rt2-osf"), o),
-            Job::new("ch4-rt2-tdeosf", scenario_file!("ch4/rt2-tdeosf"), o),
-            Job::new("ch4-rt2-hqp", scenario_file!("ch4/rt2-hqp"), o),
-            Job::new("ch4-rt2-hiqp", scenario_file!("ch4/rt2-hiqp"), o),
-            Job::new("ch4-rt2-himpc", scenario_file!("ch4/rt2-himpc"), o),
-            Job::new("ch4-rt3-osf", scenario_file!("ch4/rt3-osf"), o),
-            Job::new("ch4-rt3-tdeosf", scenario_file!("ch4/rt3-tdeosf"), o),
-            Job::new("ch4-rt3-hqp", scenario_file!("ch4/rt3-hqp"), o),
-            Job::new("ch4-rt3-hiqp", scenario_file!("ch4/rt3-hiqp"), o),
-            Job::new("ch4-rt3-himpc", scenario_file!("ch4/rt3-himpc"), o),
-        ],
-        "ch4-iiwa" => vec![
-            Job::new("ch4-rt4-osf", scenario_file!("ch4/rt4-osf"), o),
-            Job::new("ch4-rt4-tdeosf", scenario_file!("ch4/rt4-tdeosf"), o),
-            Job::new("ch4-rt4-hqp", scenario_file!("ch4/rt4-hqp"), o),
-            Job::new("ch4-rt4-himpc", scenario_file!("ch4/rt4-himpc"), o),
-            Job::new("ch4-rt4-levels12-himpc", scenario_file!("ch4/rt4-levels12-himpc"), o),
-            Job::new(
-                "ch4-rt4-levels12-himpc-null-damping",
-                scenario_file!("ch4/rt4-levels12-himpc-null-damping"),
-                o,
-            ),
-        ],
+        "ch4-s1" => ["rt1-osf", "rt1-tdeosf", "rt1-hqp", "rt1-hiqp", "rt1-himpc"]
+            .map(|n| table44::ch4_job(n, o))
+            .to_vec(),
+        "ch4-s2" => {
+            let mut names: Vec<String> = vec!["rt1-hqp".into(), "rt1-himpc".into()];
+            for rt in ["rt2", "rt3"] {
+                names.extend(["osf", "tdeosf", "hqp", "hiqp", "himpc"].map(|c| format!("{rt}-{c}")));
+            }
+            names.iter().map(|n| table44::ch4_job(n, o)).collect()
+        }
+        "ch4-iiwa" => [
+            "rt4-osf",
+            "rt4-tdeosf",
+            "rt4-hqp",
+            "rt4-himpc",
+            "rt4-levels12-himpc",
+            "rt4-levels12-himpc-null-damping",
+        ]
+        .map(|n| table44::ch4_job(n, o))
+        .to_vec(),
         _ => table44::jobs(o),
     }
 }

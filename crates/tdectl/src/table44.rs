@@ -33,31 +33,50 @@ pub struct Args {
 
 pub const CONTROLLERS: [&str; 4] = ["osf", "tdeosf", "hqp", "himpc"];
 
+/// Every Chapter 4 scenario file, by short name (`rt1-osf` is scenarios/ch4/rt1-osf.toml).
+pub const CH4_FILES: [(&str, (&str, &str)); 22] = [
+    ("rt1-osf", crate::scenario_file!("ch4/rt1-osf")),
+    ("rt1-tdeosf", crate::scenario_file!("ch4/rt1-tdeosf")),
+    ("rt1-hqp", crate::scenario_file!("ch4/rt1-hqp")),
+    ("rt1-hiqp", crate::scenario_file!("ch4/rt1-hiqp")),
+    ("rt1-himpc", crate::scenario_file!("ch4/rt1-himpc")),
+    ("rt2-osf", crate::scenario_file!("ch4/rt2-osf")),
+    ("rt2-tdeosf", crate::scenario_file!("ch4/rt2-tdeosf")),
+    ("rt2-hqp", crate::scenario_file!("ch4/rt2-hqp")),
+    ("rt2-hiqp", crate::scenario_file!("ch4/rt2-hiqp")),
+    ("rt2-himpc", crate::scenario_file!("ch4/rt2-himpc")),
+    ("rt3-osf", crate::scenario_file!("ch4/rt3-osf")),
+    ("rt3-tdeosf", crate::scenario_file!("ch4/rt3-tdeosf")),
+    ("rt3-hqp", crate::scenario_file!("ch4/rt3-hqp")),
+    ("rt3-hiqp", crate::scenario_file!("ch4/rt3-hiqp")),
+    ("rt3-himpc", crate::scenario_file!("ch4/rt3-himpc")),
+    ("rt4-osf", crate::scenario_file!("ch4/rt4-osf")),
+    ("rt4-tdeosf", crate::scenario_file!("ch4/rt4-tdeosf")),
+    ("rt4-hqp", crate::scenario_file!("ch4/rt4-hqp")),
+    ("rt4-himpc", crate::scenario_file!("ch4/rt4-himpc")),
+    ("rt4-levels12-himpc", crate::scenario_file!("ch4/rt4-levels12-himpc")),
+    ("rt4-levels12-himpc-null-damping", crate::scenario_file!("ch4/rt4-levels12-himpc-null-damping")),
+    ("rt4-himpc-null-damping", crate::scenario_file!("ch4/rt4-himpc-null-damping")),
+];
+
+/// The job `ch4-<name>` of the Chapter 4 file `name` (a name of [`CH4_FILES`]).
+pub fn ch4_job(name: &str, overrides: &[String]) -> Job {
+    let file =
+        CH4_FILES.iter().find(|(n, _)| *n == name).map(|(_, f)| *f).expect("a Chapter 4 scenario file");
+    Job::new(format!("ch4-{name}"), file, overrides)
+}
+
 /// The runs Table 4.4 needs: RT1–RT4 for each controller and RT2 with |q̇| ≤ 60°/s.
 pub fn jobs(overrides: &[String]) -> Vec<Job> {
-    let files = [
-        ("rt1-osf", crate::scenario_file!("ch4/rt1-osf")),
-        ("rt1-tdeosf", crate::scenario_file!("ch4/rt1-tdeosf")),
-        ("rt1-hqp", crate::scenario_file!("ch4/rt1-hqp")),
-        ("rt1-himpc", crate::scenario_file!("ch4/rt1-himpc")),
-        ("rt2-osf", crate::scenario_file!("ch4/rt2-osf")),
-        ("rt2-tdeosf", crate::scenario_file!("ch4/rt2-tdeosf")),
-        ("rt2-hqp", crate::scenario_file!("ch4/rt2-hqp")),
-        ("rt2-himpc", crate::scenario_file!("ch4/rt2-himpc")),
-        ("rt3-osf", crate::scenario_file!("ch4/rt3-osf")),
-        ("rt3-tdeosf", crate::scenario_file!("ch4/rt3-tdeosf")),
-        ("rt3-hqp", crate::scenario_file!("ch4/rt3-hqp")),
-        ("rt3-himpc", crate::scenario_file!("ch4/rt3-himpc")),
-        ("rt4-osf", crate::scenario_file!("ch4/rt4-osf")),
-        ("rt4-tdeosf", crate::scenario_file!("ch4/rt4-tdeosf")),
-        ("rt4-hqp", crate::scenario_file!("ch4/rt4-hqp")),
-        ("rt4-himpc", crate::scenario_file!("ch4/rt4-himpc")),
-    ];
-    let mut jobs: Vec<Job> = files.iter().map(|(n, f)| Job::new(format!("ch4-{n}"), *f, overrides)).collect();
-    for (n, f) in files.iter().filter(|(n, _)| n.starts_with("rt2-")) {
-        let mut o = overrides.to_vec();
-        o.push(format!("limits.velocity={VLIM}"));
-        jobs.push(Job::new(format!("ch4-{}", n.replace("rt2-", "rt2-vlim-")), *f, &o));
+    let names: Vec<String> =
+        ["rt1", "rt2", "rt3", "rt4"].iter().flat_map(|rt| CONTROLLERS.map(|c| format!("{rt}-{c}"))).collect();
+    let mut jobs: Vec<Job> = names.iter().map(|n| ch4_job(n, overrides)).collect();
+    let mut o = overrides.to_vec();
+    o.push(format!("limits.velocity={VLIM}"));
+    for n in names.iter().filter(|n| n.starts_with("rt2-")) {
+        let mut j = ch4_job(n, &o);
+        j.name = format!("ch4-{}", n.replace("rt2-", "rt2-vlim-"));
+        jobs.push(j);
     }
     jobs
 }
