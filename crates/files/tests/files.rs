@@ -206,5 +206,5 @@ fn single_files_are_replaced_only_when_recognised() {
     refused(check_output_file(&png, ours, &[]), "a file tdectl did not write");
     refused(check_output_file(&d, ours, &[]), "a directory");
     fs::write(&png, "OURS").unwrap();
-    refused(check_output_file(&png, ours, &[png.clone()]), "this command reads it");
+    refused(check_output_file(&png, ours, std::slice::from_ref(&png)), "this command reads it");
 }
