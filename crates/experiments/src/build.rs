@@ -1,8 +1,8 @@
 //! From scenario specs to the simulator's references and the initial configuration.
 
 use crate::error::{ExperimentError, ExperimentResult};
-use crate::scenario::{ReferenceSpec, Scenario};
-use std::path::Path;
+use crate::scenario::{LoadedScenario, ReferenceSpec, Scenario};
+use std::path::{Path, PathBuf};
 use tdectl_model::Model;
 use tdectl_sim::reference::{
     check_joint_limits, CartesianWaypoints, CsvTrajectory, JointSinusoid, JointWaypoints, PlanarCircleParams,
@@ -151,4 +151,21 @@ pub fn initial_configuration(
         }
     }
     Ok(q0)
+}
+
+/// What a scenario makes its run read (the scenario file's folder, a URDF, a CSV reference): an
+/// output directory must not hold any of them.
+pub fn input_files(loaded: &LoadedScenario) -> Vec<PathBuf> {
+    let s = &loaded.scenario;
+    let base = &loaded.base_dir;
+    let resolve = |p: &Path| if p.is_absolute() { p.to_path_buf() } else { base.join(p) };
+    // The scenario file is in `base_dir`: a target holds it exactly when it holds that folder.
+    let mut files = vec![base.clone()];
+    if tdectl_model::robots::urdf(&s.robot).is_none() {
+        files.push(resolve(Path::new(&s.robot)));
+    }
+    if let ReferenceSpec::Csv { path } = &s.reference {
+        files.push(resolve(path));
+    }
+    files
 }

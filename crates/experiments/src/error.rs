@@ -46,13 +46,29 @@ pub enum ExperimentError {
     /// Writing the log or plots failed.
     #[error("output: {0}")]
     Output(String),
+    /// An input file that is missing, not a regular file, too large or unreadable.
+    #[error("{path}: {message}")]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The output directory or file is refused (it holds what tdectl did not write, or is
+    /// protected) or cannot be written.
+    #[error(transparent)]
+    Destination(#[from] tdectl_files::OutputError),
 }
 
 impl ExperimentError {
     /// Whether the user's input caused this (exit code 2) rather than the machine (exit code 1).
     pub fn is_bad_input(&self) -> bool {
-        !matches!(self, ExperimentError::Output(_) | ExperimentError::Io { .. })
-            || matches!(self, ExperimentError::Io { message, .. } if message.contains("No such file"))
+        match self {
+            ExperimentError::Output(_) => false,
+            ExperimentError::Io { message, .. } => message.contains("No such file"),
+            ExperimentError::Destination(e) => e.is_bad_input(),
+            _ => true,
+        }
     }
 }
 

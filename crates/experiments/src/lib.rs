@@ -18,9 +18,10 @@ mod runner;
 pub mod scenario;
 
 pub use bench::{bench_scenario, BenchReport};
+pub use build::input_files;
 pub use error::{ExperimentError, ExperimentResult};
 pub use log::{write_atomically, LogError, RunLog};
-pub use plot::{plot_panels, plot_xy, Panel, PlotError, Series};
+pub use plot::{is_tdectl_png, plot_panels, plot_xy, Panel, PlotError, Series};
 pub use qp_dump::{QpDump, StepRange};
 pub use runner::{check_scenario, run_scenario, Costs, RunOptions, Summary, Violations, WatchdogStats};
 pub use scenario::{load_scenario, parse_scenario, LoadedScenario, Scenario};

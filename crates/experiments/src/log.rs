@@ -135,7 +135,8 @@ impl RunLog {
     /// Reads a log written by [`write_csv`](Self::write_csv) (header of plain names, numeric
     /// cells); errors name the file, line and column.
     pub fn read_csv(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = tdectl_files::read_to_string(path, tdectl_files::Limit::Log)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
         let mut lines = text.lines();
         let header = lines.next().ok_or_else(|| format!("{}: empty file", path.display()))?;
         let columns: Vec<String> = header.split(',').map(|c| c.trim_matches('"').to_string()).collect();

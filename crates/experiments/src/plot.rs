@@ -185,11 +185,20 @@ fn render_png(
     Ok(())
 }
 
+/// Whether the first bytes of a file are those of a figure tdectl wrote (a PNG with the text
+/// chunk `Software: tdectl`, written before the image data).
+pub fn is_tdectl_png(head: &[u8]) -> bool {
+    const CHUNK: &[u8] = b"tEXtSoftware\0tdectl";
+    head.starts_with(b"\x89PNG\r\n\x1a\n") && head.windows(CHUNK.len()).any(|w| w == CHUNK)
+}
+
 fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, png::EncodingError> {
     let mut out = Vec::with_capacity(rgb.len() / 8);
     let mut enc = png::Encoder::new(&mut out, w, h);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
+    // Marks the figure as tdectl's: only such a file is replaced by a later figure.
+    enc.add_text_chunk("Software".into(), "tdectl".into())?;
     let mut writer = enc.write_header()?;
     writer.write_image_data(rgb)?;
     writer.finish()?;

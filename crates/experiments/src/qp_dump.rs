@@ -16,6 +16,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use tdectl_control::QpSnapshot;
+use tdectl_files::temp::TempPath;
 use tdectl_qp::Status;
 
 /// Which steps to dump: `start..end` (end exclusive, `None` = to the end of the run).
@@ -119,10 +120,11 @@ struct Line<'a> {
     iterations: usize,
 }
 
-/// An open dump: lines go to `<path>.partial-<pid>` until [`QpWriter::finish`] renames it.
+/// An open dump: lines go to `.<name>.partial-<pid>` beside it until [`QpWriter::finish`]
+/// renames it into place; the temporary is removed on an error, a panic or a signal.
 pub struct QpWriter {
     dump: QpDump,
-    tmp: PathBuf,
+    tmp: TempPath,
     out: BufWriter<File>,
     seen: HashSet<String>,
     lines: usize,
@@ -134,8 +136,12 @@ impl QpWriter {
         let name = dump.path.file_name().map_or("qp.jsonl".into(), |n| n.to_string_lossy().into_owned());
         let dir = dump.path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         let tmp = dir.join(format!(".{name}.partial-{}", std::process::id()));
-        let file = File::create(&tmp)
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
             .map_err(|e| ExperimentError::Io { path: tmp.clone(), message: e.to_string() })?;
+        let tmp = TempPath::register(tmp);
         Ok(Self { dump: dump.clone(), tmp, out: BufWriter::new(file), seen: HashSet::new(), lines: 0 })
     }
 
@@ -184,15 +190,20 @@ impl QpWriter {
     /// Flush and move into place; returns the number of lines.
     pub fn finish(mut self) -> ExperimentResult<usize> {
         self.out.flush().map_err(|e| ExperimentError::Output(e.to_string()))?;
-        std::fs::rename(&self.tmp, &self.dump.path)
+        std::fs::rename(self.tmp.path(), &self.dump.path)
             .map_err(|e| ExperimentError::Io { path: self.dump.path.clone(), message: e.to_string() })?;
+        self.tmp.keep();
         Ok(self.lines)
     }
 
     /// Remove the temporary file (the run failed).
     pub fn abandon(self) {
-        let tmp = self.tmp.clone();
         drop(self);
-        let _ = std::fs::remove_file(tmp);
+    }
+
+    /// Whether the first bytes of a file are those of a dump (a line of this format begins with
+    /// its step and time): only such a file is replaced by a new dump.
+    pub fn is_dump(head: &[u8]) -> bool {
+        head.starts_with(b"{\"step\":") && head.windows(6).any(|w| w == b"\"qp\":\"")
     }
 }

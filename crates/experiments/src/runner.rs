@@ -2,7 +2,7 @@
 //! output), run the closed loop, compute the metrics, and write summary.json, log.csv and plots
 //! into a temporary directory that replaces the output directory only when complete.
 
-use crate::build::{build_reference, initial_configuration};
+use crate::build::{build_reference, initial_configuration, input_files};
 use crate::error::{ExperimentError, ExperimentResult};
 use crate::log::{write_atomically, RunLog};
 use crate::metrics::{ErrorStats, JointCost, QpStats, StepTimes, TaskCost, Violation};
@@ -28,6 +28,7 @@ use tdectl_control::pd::{Pd, PdConfig};
 use tdectl_control::task::Tasks;
 use tdectl_control::tdeosf::{Tdeosf, TdeosfConfig};
 use tdectl_control::{Controller, TaskKind};
+use tdectl_files::{check_output_file, OutputDir};
 use tdectl_model::spatial::{rotation_exp, rotation_log, Vec3};
 use tdectl_model::{forward_kinematics, frame_placement, robots, Data, FrameId, Model, Payload};
 use tdectl_sim::{
@@ -39,7 +40,8 @@ use tdectl_sim::{
 /// Where and what to write.
 #[derive(Clone, Debug)]
 pub struct RunOptions {
-    /// Output directory (replaced when the run completes).
+    /// Output directory: created, or replaced when the run completes if it is a previous run's
+    /// output (anything else there is refused before the run starts).
     pub out_dir: PathBuf,
     /// Render PNG plots.
     pub plots: bool,
@@ -1012,8 +1014,19 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
     let mut wd = WatchdogStats::default();
     let (mut torque_finite, mut max_torque_ratio) = (true, 0.0f64);
 
+    // Refuse an output that would replace what tdectl did not write before anything runs.
+    let inputs = input_files(loaded);
+    let out = OutputDir::create(&opts.out_dir, "run", &inputs)?;
     let mut dump = match &opts.dump_qp {
         Some(d) => {
+            check_output_file(&d.path, QpWriter::is_dump, &inputs)?;
+            if tdectl_files::output::absolute(&d.path).is_ok_and(|p| p.starts_with(out.target_absolute())) {
+                return Err(ExperimentError::Scenario {
+                    key: "--dump-qp".into(),
+                    value: d.path.display().to_string(),
+                    reason: "inside the run's output directory, which the run replaces; put it beside".into(),
+                });
+            }
             if let Some(dir) = d.path.parent().filter(|p| !p.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir)
                     .map_err(|e| ExperimentError::Io { path: dir.to_path_buf(), message: e.to_string() })?;
@@ -1229,7 +1242,7 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
         torque_finite,
         wall_time_s,
     };
-    match write_outputs(&summary, &log, &template, &diag_names, opts) {
+    match write_outputs(&summary, &log, &template, &diag_names, opts.plots, out) {
         Ok(()) => {}
         Err(e) => {
             if let Some(w) = dump {
@@ -1254,45 +1267,27 @@ fn qp_stats(log: &RunLog, names: &[String]) -> Option<QpStats> {
     Some(QpStats::new(&mut iterations, &modes))
 }
 
-/// Write everything into `<out>.partial-<pid>`, then swap it in.
+/// Write everything into the output's temporary directory, then swap it in (an error leaves the
+/// previous output as it was).
 fn write_outputs(
     summary: &Summary,
     log: &RunLog,
     template: &tdectl_control::ReferenceSample,
     diagnostics: &[String],
-    opts: &RunOptions,
+    plots: bool,
+    out: OutputDir,
 ) -> ExperimentResult<()> {
-    let out = &opts.out_dir;
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent)
-        .map_err(|e| ExperimentError::Io { path: parent.to_path_buf(), message: e.to_string() })?;
-    let name = out.file_name().map_or("run".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    let result = (|| -> ExperimentResult<()> {
-        std::fs::create_dir_all(&tmp)
-            .map_err(|e| ExperimentError::Io { path: tmp.clone(), message: e.to_string() })?;
-        let json =
-            serde_json::to_string_pretty(summary).map_err(|e| ExperimentError::Output(e.to_string()))?;
-        write_atomically(&tmp.join("summary.json"), json.as_bytes())
-            .map_err(|e| ExperimentError::Output(e.to_string()))?;
-        log.write_csv(&tmp.join("log.csv")).map_err(|e| ExperimentError::Output(e.to_string()))?;
-        if opts.plots {
-            write_plots(summary, log, template, &tmp)?;
-            write_diagnostics_plot(summary, log, diagnostics, &tmp)?;
-        }
-        if out.exists() {
-            std::fs::remove_dir_all(out)
-                .map_err(|e| ExperimentError::Io { path: out.clone(), message: e.to_string() })?;
-        }
-        std::fs::rename(&tmp, out)
-            .map_err(|e| ExperimentError::Io { path: out.clone(), message: e.to_string() })?;
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
+    let dir = out.path();
+    let json = serde_json::to_string_pretty(summary).map_err(|e| ExperimentError::Output(e.to_string()))?;
+    write_atomically(&dir.join("summary.json"), json.as_bytes())
+        .map_err(|e| ExperimentError::Output(e.to_string()))?;
+    log.write_csv(&dir.join("log.csv")).map_err(|e| ExperimentError::Output(e.to_string()))?;
+    if plots {
+        write_plots(summary, log, template, dir)?;
+        write_diagnostics_plot(summary, log, diagnostics, dir)?;
     }
-    result
+    out.commit()?;
+    Ok(())
 }
 
 /// The controller's diagnostics, one panel per name stem (`s0, s1, s2` → one panel `s`).

@@ -823,8 +823,8 @@ pub fn parse_scenario(text: &str, overrides: &[String], origin: &str) -> Experim
 
 /// Read a scenario file.
 pub fn load_scenario(path: &Path, overrides: &[String]) -> ExperimentResult<LoadedScenario> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ExperimentError::Io { path: path.to_path_buf(), message: e.to_string() })?;
+    let text = tdectl_files::read_to_string(path, tdectl_files::Limit::Scenario)
+        .map_err(|e| ExperimentError::Input { path: path.to_path_buf(), message: e.to_string() })?;
     let scenario = parse_scenario(&text, overrides, &path.display().to_string())?;
     let name = scenario
         .name

@@ -53,6 +53,13 @@ pub enum OutputError {
 }
 
 impl OutputError {
+    /// The path refused or failing.
+    pub fn path(&self) -> &Path {
+        match self {
+            OutputError::Refused { path, .. } | OutputError::Io { path, .. } => path,
+        }
+    }
+
     /// Whether the user's choice of target caused it (exit code 2) rather than the machine.
     pub fn is_bad_input(&self) -> bool {
         match self {
@@ -67,6 +74,9 @@ impl fmt::Display for OutputError {
         match self {
             OutputError::Refused { path, reason, hint } => {
                 write!(f, "{}: refused, {reason}; nothing was written ({hint})", path.display())
+            }
+            OutputError::Io { path, source, at_start: true } => {
+                write!(f, "{}: cannot write an output there: {source}", path.display())
             }
             OutputError::Io { path, source, .. } => write!(f, "{}: {source}", path.display()),
         }
@@ -88,7 +98,7 @@ fn io_err(path: &Path, at_start: bool) -> impl FnOnce(io::Error) -> OutputError 
 
 /// `path` made absolute without following a final symbolic link: the longest existing prefix
 /// canonicalised, the rest appended with `.` and `..` resolved lexically.
-fn absolute(path: &Path) -> io::Result<PathBuf> {
+pub fn absolute(path: &Path) -> io::Result<PathBuf> {
     let joined = if path.is_absolute() { path.to_path_buf() } else { std::env::current_dir()?.join(path) };
     let mut lexical = PathBuf::new();
     for c in joined.components() {
@@ -340,6 +350,7 @@ fn temp_name(name: &str, what: &str) -> String {
 #[derive(Debug)]
 pub struct OutputDir {
     target: PathBuf,
+    target_abs: PathBuf,
     kind: String,
     inputs: Vec<PathBuf>,
     tmp: TempPath,
@@ -361,7 +372,13 @@ impl OutputDir {
         let tmp = TempPath::register(tmp_path);
         std::fs::write(tmp.path().join(MARKER), marker_text(kind, false, &[]))
             .map_err(io_err(tmp.path(), true))?;
-        Ok(Self { target: target.to_path_buf(), kind: kind.to_string(), inputs: inputs.to_vec(), tmp })
+        Ok(Self {
+            target: target.to_path_buf(),
+            target_abs: abs.clone(),
+            kind: kind.to_string(),
+            inputs: inputs.to_vec(),
+            tmp,
+        })
     }
 
     /// Where to write (the temporary directory).
@@ -374,6 +391,11 @@ impl OutputDir {
         &self.target
     }
 
+    /// The target as an absolute path (its parent canonicalised).
+    pub fn target_absolute(&self) -> &Path {
+        &self.target_abs
+    }
+
     /// `p` (inside [`path`](Self::path)) as it will be named after the commit.
     pub fn final_path(&self, p: &Path) -> PathBuf {
         p.strip_prefix(self.tmp.path()).map_or_else(|_| p.to_path_buf(), |rel| self.target.join(rel))
@@ -382,7 +404,7 @@ impl OutputDir {
     /// Write the marker listing everything written, and swap the output into place. The target is
     /// checked again (a user may have put a file into it meanwhile).
     pub fn commit(self) -> Result<(), OutputError> {
-        let Self { target, kind, inputs, tmp } = self;
+        let Self { target, kind, inputs, tmp, .. } = self;
         let entries: Vec<(String, bool)> = walk(tmp.path())
             .map_err(io_err(tmp.path(), false))?
             .into_iter()

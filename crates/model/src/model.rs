@@ -167,7 +167,7 @@ impl Model {
     /// Load a URDF file.
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
+        let text = tdectl_files::read_to_string(path, tdectl_files::Limit::Urdf)
             .map_err(|source| ModelError::Io { path: path.to_path_buf(), source })?;
         Self::from_urdf_str(&text)
     }

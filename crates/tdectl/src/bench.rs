@@ -54,7 +54,7 @@ pub fn describe(r: &BenchReport) -> String {
     s
 }
 
-pub fn run(args: &Args) -> Result<(), CliError> {
+pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     if args.repeat == 0 {
         return Err(CliError::input("--repeat 0: need at least one run"));
     }
@@ -62,16 +62,16 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let debug_warning = "WARNING: this is a DEBUG build: its timings mean nothing. \
                          Build with `cargo build --release -p tdectl` and run target/release/tdectl.";
     if cfg!(debug_assertions) {
-        eprintln!("{debug_warning}");
+        errln!("{debug_warning}");
     }
     let report = bench_scenario(&loaded, args.repeat).map_err(to_cli)?;
     if report.profile == "debug" && !cfg!(debug_assertions) {
-        eprintln!("{debug_warning} (the library crates were built with debug assertions)");
+        errln!("{debug_warning} (the library crates were built with debug assertions)");
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).expect("report serializes"));
+        outln!("{}", serde_json::to_string_pretty(&report).expect("report serializes"));
     } else {
-        print!("{}", describe(&report));
+        out!("{}", describe(&report));
     }
-    Ok(())
+    Ok(crate::Outcome::Healthy)
 }

@@ -13,7 +13,7 @@ pub struct Args {
     /// Columns to plot, one panel each (e.g. e0,e1,e2 or s0,rho0).
     #[arg(long, value_delimiter = ',', required = true)]
     columns: Vec<String>,
-    /// Output PNG.
+    /// Output PNG (a new file, or a figure tdectl wrote; anything else is refused).
     #[arg(long)]
     out: PathBuf,
     /// Figure title.
@@ -53,11 +53,15 @@ fn parse_hlines(args: &Args) -> Result<Vec<(usize, f64, String)>, CliError> {
     Ok(out)
 }
 
-pub fn run(args: &Args) -> Result<(), CliError> {
+pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     let hlines = parse_hlines(args)?;
+    let inputs: Vec<PathBuf> =
+        args.runs.iter().flat_map(|r| [r.clone(), r.join("log.csv"), r.join("summary.json")]).collect();
+    tdectl_files::check_output_file(&args.out, tdectl_experiments::is_tdectl_png, &inputs)
+        .map_err(|e| CliError::input(format!("--out {e}")))?;
     overlay(&args.runs, &args.labels, &args.columns, &hlines, args.from, args.to, &args.title, &args.out)?;
-    eprintln!("wrote {}", args.out.display());
-    Ok(())
+    errln!("wrote {}", args.out.display());
+    Ok(crate::Outcome::Healthy)
 }
 
 /// The columns of several runs (directories with log.csv and summary.json, or log.csv files) in
@@ -99,7 +103,7 @@ pub fn overlay(
         let label = match args.labels.get(k) {
             Some(l) => l.clone(),
             None => summary
-                .and_then(|p| std::fs::read_to_string(p).ok())
+                .and_then(|p| tdectl_files::read_to_string(&p, tdectl_files::Limit::State).ok())
                 .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
                 .map(|v| {
                     format!(

@@ -66,8 +66,8 @@ const CHAPTER_3: [(&str, &str); 7] = [
 ];
 
 fn print_chapter_4(props: &[crate::table44::Property], runs: &[(String, Summary)], data: &Dissertation) {
-    println!("== Table 4.3 in simulation: RT1 (planar3), RMSE, simulation (dissertation)");
-    println!("   {:<8} {:>24} {:>24} {:>22}", "", "x_EE (m)", "y_EE (m)", "q1 (deg)");
+    outln!("== Table 4.3 in simulation: RT1 (planar3), RMSE, simulation (dissertation)");
+    outln!("   {:<8} {:>24} {:>24} {:>22}", "", "x_EE (m)", "y_EE (m)", "q1 (deg)");
     for c in ["osf", "tdeosf", "hqp", "himpc"].iter() {
         let Some((_, s)) = runs.iter().find(|(n, _)| *n == format!("ch4-rt1-{c}")) else { continue };
         let d = data.nums("table_4_3", c);
@@ -77,7 +77,7 @@ fn print_chapter_4(props: &[crate::table44::Property], runs: &[(String, Summary)
             d.get(2).copied().unwrap_or(f64::NAN),
         ];
         let q1 = s.rms.get(2).copied().unwrap_or(f64::NAN).to_degrees();
-        println!(
+        outln!(
             "   {:<8} {:>11.2e} ({:>9.2e}) {:>11.2e} ({:>9.2e}) {:>9.3} ({:>9.3})",
             c.to_uppercase(),
             s.rms[0],
@@ -94,10 +94,10 @@ fn print_chapter_4(props: &[crate::table44::Property], runs: &[(String, Summary)
             .filter_map(|c| runs.iter().find(|(n, _)| *n == format!("ch4-{rt}-{c}")))
             .map(|(n, s)| format!("{}: {}", n.trim_start_matches("ch4-"), s.status))
             .collect();
-        println!("   {}", line.join("; "));
+        outln!("   {}", line.join("; "));
     }
     crate::table44::print(props);
-    println!("   (docs/results-ch4.md explains every difference, and what HIMPC does on RT4)\n");
+    outln!("   (docs/results-ch4.md explains every difference, and what HIMPC does on RT4)\n");
 }
 
 /// Chapter 3's runs, in `CHAPTER_3` order.
@@ -120,10 +120,10 @@ fn chapter_3(out: &Path) -> Result<Vec<Summary>, CliError> {
 }
 
 fn print_chapter_3(runs: &[Summary], data: &Dissertation) {
-    println!(
+    outln!(
         "== Table 3.2 in simulation: Scenario 1, RMS tracking error (10⁻² deg), simulation (dissertation)"
     );
-    println!("   {:>8} {:>18} {:>18} {:>18}", "", "TDC", "TSMC", "IMPC");
+    outln!("   {:>8} {:>18} {:>18} {:>18}", "", "TDC", "TSMC", "IMPC");
     let ctrl = ["tdc", "tsmc", "impc"];
     let diss: Vec<Vec<f64>> = (0..3)
         .map(|j| ctrl.iter().map(|c| data.nums("table_3_2", c).get(j).copied().unwrap_or(f64::NAN)).collect())
@@ -133,7 +133,7 @@ fn print_chapter_3(runs: &[Summary], data: &Dissertation) {
         let cells: Vec<String> = (0..3)
             .map(|c| format!("{:>7.2} ({:>7.2})", runs[c].rms[j].to_degrees() * 100.0, row[c]))
             .collect();
-        println!("   joint {}  {}", j + 1, cells.join("  "));
+        outln!("   joint {}  {}", j + 1, cells.join("  "));
     }
     let costs: Vec<String> = (0..3)
         .map(|c| {
@@ -144,12 +144,12 @@ fn print_chapter_3(runs: &[Summary], data: &Dissertation) {
             )
         })
         .collect();
-    println!("   cost (3.63) {}", costs.join("  "));
-    println!("== Scenarios 1–5 (Table 3.1 limits), IMPC: RMS (10⁻² deg) and the largest limit excess");
+    outln!("   cost (3.63) {}", costs.join("  "));
+    outln!("== Scenarios 1–5 (Table 3.1 limits), IMPC: RMS (10⁻² deg) and the largest limit excess");
     for s in &runs[2..] {
         let v = &s.violations;
         let rms: Vec<String> = s.rms.iter().map(|e| format!("{:>7.2}", e.to_degrees() * 100.0)).collect();
-        println!(
+        outln!(
             "   {:<13} RMS {}   excess q {:.1e} rad, q̇ {:.1e} rad/s, τ {:.1e} N·m   step p50 {:.1} µs",
             s.scenario,
             rms.join(" "),
@@ -159,7 +159,7 @@ fn print_chapter_3(runs: &[Summary], data: &Dissertation) {
             s.step_time_us.p50
         );
     }
-    println!("   (docs/results-ch3.md explains every difference)\n");
+    outln!("   (docs/results-ch3.md explains every difference)\n");
 }
 
 /// Table 2.1 in simulation: RMS in 10⁻² deg, [joint][controller][payload].
@@ -194,9 +194,9 @@ fn table_2_1(out: &Path) -> Result<[[[f64; 4]; 4]; 3], CliError> {
 }
 
 fn print_table_2_1(t: &[[[f64; 4]; 4]; 3], data: &Dissertation) {
-    println!("== Table 2.1 in simulation: RMS tracking error (10⁻² deg), simulation (dissertation)");
+    outln!("== Table 2.1 in simulation: RMS tracking error (10⁻² deg), simulation (dissertation)");
     for (j, joint) in t.iter().enumerate() {
-        println!("   joint {}   {:>18} {:>18} {:>18} {:>18}", j + 1, "ABS", "ASMC", "IBS", "AISMC");
+        outln!("   joint {}   {:>18} {:>18} {:>18} {:>18}", j + 1, "ABS", "ASMC", "IBS", "AISMC");
         for (p, g) in PAYLOADS_G.iter().enumerate() {
             let cells: Vec<String> = (0..4)
                 .map(|c| {
@@ -211,10 +211,10 @@ fn print_table_2_1(t: &[[[f64; 4]; 4]; 3], data: &Dissertation) {
                     )
                 })
                 .collect();
-            println!("   {:>5} g  {}", g, cells.join("  "));
+            outln!("   {:>5} g  {}", g, cells.join("  "));
         }
     }
-    println!("   (docs/results-ch2.md explains every difference)\n");
+    outln!("   (docs/results-ch2.md explains every difference)\n");
 }
 
 /// Run the example scenarios; summaries as JSON values.
@@ -338,20 +338,27 @@ fn robot_report(name: &str, args: &Args) -> Result<Value, CliError> {
     }))
 }
 
-pub fn run(args: &Args) -> Result<(), CliError> {
+pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     if args.samples == 0 {
         return Err(CliError::input("--samples 0: need at least one configuration"));
     }
     let data = Dissertation::load()?;
     let reports = robots::BUILTIN.iter().map(|r| robot_report(r, args)).collect::<Result<Vec<_>, _>>()?;
-    let runs = if args.no_runs { Vec::new() } else { example_runs(&args.out)? };
-    let table = if args.no_runs || args.no_table { None } else { Some(table_2_1(&args.out.join("ch2"))?) };
-    let ch3 = if args.no_runs || args.no_table { None } else { Some(chapter_3(&args.out.join("ch3"))?) };
-    let ch4 = if args.no_runs || args.no_table {
-        None
-    } else {
-        Some(crate::table44::compute(&args.out.join("ch4"))?)
-    };
+    // The runs go into one output directory (written only when there are runs).
+    let out =
+        if args.no_runs { None } else { Some(tdectl_files::OutputDir::create(&args.out, "demo", &[])?) };
+    let dir = out.as_ref().map_or(args.out.clone(), |o| o.path().to_path_buf());
+    let mut runs = if args.no_runs { Vec::new() } else { example_runs(&dir)? };
+    let table = if args.no_runs || args.no_table { None } else { Some(table_2_1(&dir.join("ch2"))?) };
+    let ch3 = if args.no_runs || args.no_table { None } else { Some(chapter_3(&dir.join("ch3"))?) };
+    let ch4 =
+        if args.no_runs || args.no_table { None } else { Some(crate::table44::compute(&dir.join("ch4"))?) };
+    if let Some(out) = out {
+        for (_, d) in runs.iter_mut() {
+            *d = out.final_path(d);
+        }
+        out.commit()?;
+    }
     if args.json {
         let runs: Vec<Value> = runs
             .iter()
@@ -359,7 +366,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             .collect();
         let ch3: Vec<Value> =
             ch3.iter().flatten().map(|s| serde_json::to_value(s).expect("summary")).collect();
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&json!({
                 "robots": reports,
@@ -371,28 +378,32 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             }))
             .expect("finite")
         );
-        return Ok(());
+        return Ok(crate::Outcome::Healthy);
     }
-    println!("tdectl demo — until `tdectl reproduce` exists: the robot models, example runs of the");
-    println!(
-        "simulator with a PD test controller, and Chapters 2–4 (Table 2.1; Table 3.2 and Scenarios 1–5;"
-    );
-    println!("Tables 4.3 and 4.4) reproduced in simulation beside the dissertation's numbers.\n");
+    outln!("tdectl demo — a short tour (`tdectl reproduce` runs every experiment): the robot models, example runs of the");
+    outln!("simulator with a PD test controller, and Chapters 2–4 (Table 2.1; Table 3.2 and Scenarios 1–5;");
+    outln!("Tables 4.3 and 4.4) reproduced in simulation beside the dissertation's numbers.\n");
     for r in &reports {
-        println!(
+        outln!(
             "== {} ({} DoF, tool frame '{}', moving mass {:.2} kg)",
             r["robot"].as_str().unwrap(),
             r["dof"],
             r["tool_frame"].as_str().unwrap(),
             r["moving_mass_kg"].as_f64().unwrap()
         );
-        println!(
+        outln!(
             "   {:<8} {:>18} {:>10} {:>8} {:>9} {:>7} {:>7}",
-            "joint", "position (deg)", "vel (°/s)", "effort", "armature", "visc", "coul"
+            "joint",
+            "position (deg)",
+            "vel (°/s)",
+            "effort",
+            "armature",
+            "visc",
+            "coul"
         );
         for j in r["joints"].as_array().unwrap() {
             let p = &j["position_limits_deg"];
-            println!(
+            outln!(
                 "   {:<8} {:>8.1} … {:>7.1} {:>10.1} {:>8.1} {:>9.3} {:>7.2} {:>7.2}",
                 j["name"].as_str().unwrap(),
                 p[0].as_f64().unwrap(),
@@ -404,7 +415,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 j["coulomb_friction"].as_f64().unwrap()
             );
         }
-        println!(
+        outln!(
             "   TDE condition, max ρ(I − M(q)⁻¹M̄) over {} random configurations (< 1 needed):",
             args.samples
         );
@@ -414,7 +425,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             } else {
                 format!("VIOLATED in {:.1}% of them", 100.0 * t["fraction_violated"].as_f64().unwrap())
             };
-            println!(
+            outln!(
                 "     {:<70} payload {:.1} kg: {:.3} {verdict}",
                 t["m_bar"].as_str().unwrap(),
                 t["payload_kg"].as_f64().unwrap(),
@@ -422,7 +433,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             );
         }
         let tm = &r["timing"];
-        println!(
+        outln!(
             "   dynamics per call: RNEA {:.0} ns, CRBA {:.0} ns, ABA {:.0} ns, frame Jacobian {:.0} ns\n",
             tm["rnea_ns"].as_f64().unwrap(),
             tm["crba_ns"].as_f64().unwrap(),
@@ -431,10 +442,10 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         );
     }
     for (summary, dir) in &runs {
-        print!("{}", describe(summary, dir));
+        out!("{}", describe(summary, dir));
     }
     if let Some(t) = &table {
-        println!();
+        outln!();
         print_table_2_1(t, &data);
     }
     if let Some(c) = &ch3 {
@@ -443,5 +454,5 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if let Some((props, runs)) = &ch4 {
         print_chapter_4(props, runs, &data);
     }
-    Ok(())
+    Ok(crate::Outcome::Healthy)
 }

@@ -1,4 +1,4 @@
-//! `tdectl faults`: every fault of issue 9 against every controller, each a 3 s closed loop with
+//! `tdectl faults`: every injected fault against every controller, each a 3 s closed loop with
 //! the fault at 1 s and the watchdog holding the last good torque — the table of
 //! docs/RELIABILITY.md, computed.
 //!
@@ -6,8 +6,9 @@
 //! error): **unsafe** if a command was ever non-finite or beyond the torque limit (never
 //! expected); **stopped safely** if the run ended diverged or failed; **recovered** if it ran to
 //! the end with the RMS error of the true state at most twice that of the same controller
-//! without the fault; **degraded** otherwise. The number of periods the watchdog replaced is given
-//! beside it.
+//! without the fault; **degraded** otherwise. Beside it: "limits violated" when the run ran to
+//! the end beyond its position or velocity limits, and the number of periods the watchdog
+//! replaced.
 
 use crate::batch::{self, Job};
 use crate::scenario_file;
@@ -64,7 +65,7 @@ fn faults(task_space: bool, qp: bool) -> Vec<(&'static str, &'static str, Option
     ]
 }
 
-pub fn run(args: &Args) -> Result<(), CliError> {
+pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     let ctrls = controllers();
     let mut jobs = Vec::new();
     for (c, file, qp) in &ctrls {
@@ -81,7 +82,14 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         }
     }
     let loaded = batch::check(&jobs)?;
-    let done = batch::run(&jobs, loaded, &args.out, None, !args.json, false)?;
+    let out = tdectl_files::OutputDir::create(&args.out, "faults", &[])?;
+    let done = batch::run(&jobs, loaded, out.path(), None, !args.json, false)?;
+    out.commit()?;
+    // A run that stops safely is the result; an unsafe command or a run without a summary is not.
+    let evaluated =
+        crate::Outcome::all(done.values().map(|d| {
+            d.summary.as_ref().is_some_and(|s| s.torque_finite && s.max_torque_ratio <= 1.0 + 1e-9)
+        }));
     let fault_list = faults(false, true);
     let mut rows = Vec::new();
     let mut cells_json = Vec::new();
@@ -106,15 +114,26 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                         });
                         let outcome = if !s.torque_finite || s.max_torque_ratio > 1.0 + 1e-9 {
                             "UNSAFE"
-                        } else if s.status != "ok" {
+                        } else if s.status == "diverged" || s.status.starts_with("failed") {
                             "stopped safely"
                         } else if ratio <= 2.0 {
                             "recovered"
                         } else {
                             "degraded"
                         };
-                        let text =
-                            if wd > 0 { format!("{outcome} (watchdog {wd})") } else { outcome.to_string() };
+                        // A run to the end that left its limits says so beside its outcome.
+                        let mut notes = Vec::new();
+                        if s.status == "limits_violated" {
+                            notes.push("limits violated".to_string());
+                        }
+                        if wd > 0 {
+                            notes.push(format!("watchdog {wd}"));
+                        }
+                        let text = if notes.is_empty() {
+                            outcome.to_string()
+                        } else {
+                            format!("{outcome} ({})", notes.join(", "))
+                        };
                         (
                             text,
                             json!({"outcome": outcome, "status": s.status, "status_detail": s.status_detail,
@@ -130,17 +149,17 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         rows.push(row);
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&json!({"runs": cells_json})).expect("finite"));
-        return Ok(());
+        outln!("{}", serde_json::to_string_pretty(&json!({"runs": cells_json})).expect("finite"));
+        return Ok(evaluated);
     }
-    println!("| controller | {} |", fault_list.iter().map(|(id, _, _)| *id).collect::<Vec<_>>().join(" | "));
-    println!("|---|{}", "---|".repeat(fault_list.len()));
+    outln!("| controller | {} |", fault_list.iter().map(|(id, _, _)| *id).collect::<Vec<_>>().join(" | "));
+    outln!("|---|{}", "---|".repeat(fault_list.len()));
     for r in rows {
-        println!("| {} |", r.join(" | "));
+        outln!("| {} |", r.join(" | "));
     }
-    println!();
+    outln!();
     for (id, what, _) in &fault_list {
-        println!("- `{id}`: {what}");
+        outln!("- `{id}`: {what}");
     }
-    Ok(())
+    Ok(evaluated)
 }

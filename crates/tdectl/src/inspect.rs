@@ -46,10 +46,10 @@ fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: Storage<f64, R, C>>(m: &Matrix<f6
     Value::Array(m.row_iter().map(|r| json!(r.iter().copied().collect::<Vec<f64>>())).collect())
 }
 
-pub fn run(args: &Args) -> Result<(), CliError> {
+pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     let out = evaluate(args)?;
-    println!("{}", serde_json::to_string_pretty(&out).expect("JSON of finite numbers"));
-    Ok(())
+    outln!("{}", serde_json::to_string_pretty(&out).expect("JSON of finite numbers"));
+    Ok(crate::Outcome::Healthy)
 }
 
 fn evaluate(args: &Args) -> Result<Value, CliError> {
@@ -60,7 +60,7 @@ fn evaluate(args: &Args) -> Result<Value, CliError> {
         (None, None) => return Err(CliError::input("--frame is required for a URDF file")),
     };
     let frame = model.frame_id(&frame_name)?;
-    let text = std::fs::read_to_string(&args.state)
+    let text = tdectl_files::read_to_string(&args.state, tdectl_files::Limit::State)
         .map_err(|e| CliError::input(format!("cannot read --state '{}': {e}", args.state.display())))?;
     let state: State = serde_json::from_str(&text)
         .map_err(|e| CliError::input(format!("--state '{}': {e}", args.state.display())))?;

@@ -1,7 +1,10 @@
 //! `tdectl`: the command-line bench. Thin over the library crates.
 //!
-//! Exit codes: 0 success, 2 bad input (the message names the field and value), 1 other failure.
+//! Exit codes ([`EXIT_CODES`]): 0 every run ended ok; 1 a run did not end ok (or the machine
+//! failed); 2 bad input, including a refused output (the message names the field and value).
 
+#[macro_use]
+mod term;
 mod batch;
 mod bench;
 mod compare;
@@ -17,8 +20,24 @@ mod table44;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// The exit codes, in `--help` and the README.
+const EXIT_CODES: &str = "Exit codes:
+  0  ran, and every run ended ok (for reproduce: every experiment was evaluated)
+  1  ran, but a run did not end ok: diverged, failed, limits_violated (with --strict: any
+     warning); reproduce: a run could not be evaluated; or the machine failed (disk full)
+  2  bad input: an unknown or invalid option, key or value, an unreadable or non-regular input
+     file, or a refused output (a folder, file or link tdectl did not write, a protected folder)
+
+Outputs never replace what tdectl did not write: an output directory is replaced only by the
+same command's next output, atomically, and only if it holds nothing but what tdectl wrote.";
+
 #[derive(Parser)]
-#[command(name = "tdectl", version, about = "Robust, constrained, model-free control of robot manipulators")]
+#[command(
+    name = "tdectl",
+    version,
+    about = "Robust, constrained, model-free control of robot manipulators",
+    after_help = EXIT_CODES
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -30,8 +49,8 @@ enum Command {
     Reproduce(reproduce::Args),
     /// Evaluate a robot's kinematics and dynamics at one state and print them as JSON.
     Inspect(inspect::Args),
-    /// The best demonstration available until `reproduce` lands: the built-in robots, their
-    /// TDE stability margins and the speed of the dynamics.
+    /// A short tour on the terminal: the built-in robots, their TDE stability margins, the speed
+    /// of the dynamics and the Chapter 2–4 tables.
     Demo(demo::Args),
     /// Run one scenario file: summary.json, log.csv and plots.
     Run(run::Args),
@@ -45,6 +64,26 @@ enum Command {
     Table44(table44::Args),
     /// Every injected fault against every controller: the fault table of docs/RELIABILITY.md.
     Faults(faults::Args),
+}
+
+/// How a command that ran to its end went.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// Every run ended ok (exit code 0).
+    Healthy,
+    /// A run did not end ok (exit code 1); its outputs are written.
+    NotOk,
+}
+
+impl Outcome {
+    /// Healthy when every `ok` is true.
+    pub fn all(ok: impl IntoIterator<Item = bool>) -> Self {
+        if ok.into_iter().all(|b| b) {
+            Outcome::Healthy
+        } else {
+            Outcome::NotOk
+        }
+    }
 }
 
 /// An error for the user, with the exit code it maps to.
@@ -62,6 +101,12 @@ impl CliError {
     }
 }
 
+impl From<tdectl_files::OutputError> for CliError {
+    fn from(e: tdectl_files::OutputError) -> Self {
+        Self { code: if e.is_bad_input() { 2 } else { 1 }, message: format!("--out {e}") }
+    }
+}
+
 impl From<tdectl_model::ModelError> for CliError {
     fn from(e: tdectl_model::ModelError) -> Self {
         // Everything the model crate rejects is something the user gave it.
@@ -70,6 +115,10 @@ impl From<tdectl_model::ModelError> for CliError {
 }
 
 fn main() -> ExitCode {
+    // Before any thread starts: a Ctrl-C removes the temporaries and leaves previous outputs whole.
+    if let Err(e) = tdectl_files::temp::remove_on_signals() {
+        errln!("warning: no cleanup on signals: {e}");
+    }
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -90,9 +139,10 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench::run(&a),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(Outcome::Healthy) => ExitCode::SUCCESS,
+        Ok(Outcome::NotOk) => ExitCode::from(1),
         Err(e) => {
-            eprintln!("error: {}", e.message);
+            errln!("error: {}", e.message);
             ExitCode::from(e.code)
         }
     }

@@ -23,7 +23,8 @@ use tdectl_experiments::Summary;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Report directory (index.html, index.md, results.json, img/, runs/).
+    /// Report directory (index.html, index.md, results.json, img/, runs/): created, or replaced
+    /// when the report is complete if it is a previous report; anything else there is refused.
     #[arg(long, default_value = "report")]
     out: PathBuf,
     /// Shortened runs (2 s each) for smoke tests; every page says so.
@@ -1301,12 +1302,12 @@ caption{caption-side:top;text-align:left;padding:0.3em 0;color:#444}nav a{margin
     h
 }
 
-pub fn run(args: &Args) -> Result<(), CliError> {
+pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     if args.list {
         for (id, title, source) in EXPERIMENTS {
-            println!("{id:<14} {title} ({source})");
+            outln!("{id:<14} {title} ({source})");
         }
-        return Ok(());
+        return Ok(crate::Outcome::Healthy);
     }
     for id in &args.only {
         if !EXPERIMENTS.iter().any(|(i, _, _)| i == id) {
@@ -1337,16 +1338,14 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         }
     }
     let loaded = batch::check(&jobs)?;
-    // The output directory must be writable before anything runs.
-    let out = &args.out;
+    // The report is written beside its target and swapped in when complete; a target that is not a
+    // previous report is refused before anything runs.
+    let report = tdectl_files::OutputDir::create(&args.out, "reproduce", &[])?;
+    let out = report.path();
     std::fs::create_dir_all(out.join("img"))
-        .map_err(|e| CliError::input(format!("--out {}: cannot create it: {e}", out.display())))?;
-    let probe = out.join(".write-test");
-    std::fs::write(&probe, b"")
-        .map_err(|e| CliError::input(format!("--out {}: not writable: {e}", out.display())))?;
-    let _ = std::fs::remove_file(&probe);
+        .map_err(|e| CliError { code: 1, message: format!("{}: {e}", out.join("img").display()) })?;
     let started = std::time::Instant::now();
-    eprintln!(
+    errln!(
         "reproduce: {} experiments, {} runs{}",
         ids.len(),
         jobs.len(),
@@ -1373,8 +1372,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .iter()
         .map(|(n, d)| {
             let v = match (&d.summary, &d.error) {
-                (Some(s), _) => serde_json::json!({"dir": d.dir, "summary": s}),
-                (None, e) => serde_json::json!({"dir": d.dir, "error": e}),
+                (Some(s), _) => serde_json::json!({"dir": report.final_path(&d.dir), "summary": s}),
+                (None, e) => serde_json::json!({"dir": report.final_path(&d.dir), "error": e}),
             };
             (n.clone(), v)
         })
@@ -1398,7 +1397,10 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         );
         write(&format!("experiments/{}.html", sec.id), page)?;
     }
-    println!("{stats}");
-    println!("wrote {}/index.html, index.md, results.json", out.display());
-    Ok(())
+    report.commit()?;
+    outln!("{stats}");
+    outln!("wrote {}/index.html, index.md, results.json", args.out.display());
+    // Every experiment evaluated is a result, whatever it found; a run that could not be
+    // evaluated (no summary, or a row marked failed) is not.
+    Ok(crate::Outcome::all(done.values().map(|d| d.summary.is_some()).chain([count(Verdict::Failed) == 0])))
 }

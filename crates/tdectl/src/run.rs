@@ -1,6 +1,6 @@
 //! `tdectl run`: one scenario file → summary.json, log.csv and plots in an output directory.
 
-use crate::CliError;
+use crate::{CliError, Outcome};
 use std::path::{Path, PathBuf};
 use tdectl_experiments::{
     load_scenario, run_scenario, ExperimentError, QpDump, RunOptions, StepRange, Summary,
@@ -10,7 +10,8 @@ use tdectl_experiments::{
 pub struct Args {
     /// The scenario file (TOML; see docs/scenarios.md).
     scenario: PathBuf,
-    /// Output directory (default runs/<scenario name>/); replaced when the run completes.
+    /// Output directory (default runs/<scenario name>/). Created, or replaced when the run completes
+    /// if it is a previous run's output; anything else there is refused (exit code 2).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Override a scenario key, e.g. --set controller.kp=80 --set plant.payload=[] (repeatable).
@@ -32,7 +33,11 @@ pub struct Args {
 }
 
 pub fn to_cli(e: ExperimentError) -> CliError {
-    CliError { code: if e.is_bad_input() { 2 } else { 1 }, message: e.to_string() }
+    let code = if e.is_bad_input() { 2 } else { 1 };
+    match e {
+        ExperimentError::Destination(e) => CliError::from(e),
+        e => CliError { code, message: e.to_string() },
+    }
 }
 
 /// Text lines of a summary.
@@ -83,7 +88,7 @@ pub fn describe(summary: &Summary, out: &Path) -> String {
     s
 }
 
-pub fn run(args: &Args) -> Result<(), CliError> {
+pub fn run(args: &Args) -> Result<Outcome, CliError> {
     let loaded = load_scenario(&args.scenario, &args.set).map_err(to_cli)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&loaded.name));
     let steps = match &args.dump_steps {
@@ -92,11 +97,16 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     };
     let dump_qp = args.dump_qp.clone().map(|path| QpDump { path, steps });
     let opts = RunOptions { out_dir: out.clone(), plots: !args.no_plots, dump_qp };
-    let summary = run_scenario(&loaded, &opts).map_err(to_cli)?;
+    let summary = run_scenario(&loaded, &opts).map_err(|e| match e {
+        ExperimentError::Destination(d) if Some(d.path()) == args.dump_qp.as_deref() => {
+            CliError { code: if d.is_bad_input() { 2 } else { 1 }, message: format!("--dump-qp {d}") }
+        }
+        e => to_cli(e),
+    })?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary).expect("summary serializes"));
+        outln!("{}", serde_json::to_string_pretty(&summary).expect("summary serializes"));
     } else {
-        print!("{}", describe(&summary, &out));
+        out!("{}", describe(&summary, &out));
     }
-    Ok(())
+    Ok(Outcome::all([summary.status == "ok"]))
 }

@@ -8,8 +8,9 @@ use rayon::prelude::*;
 use serde_json::json;
 use std::path::PathBuf;
 use tdectl_experiments::{
-    check_scenario, load_scenario, run_scenario, write_atomically, LoadedScenario, RunOptions,
+    check_scenario, input_files, load_scenario, run_scenario, write_atomically, LoadedScenario, RunOptions,
 };
+use tdectl_files::OutputDir;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -23,7 +24,8 @@ pub struct Args {
     /// containing commas (arrays) are separated with ';' instead: KEY=[1,2];[3,4].
     #[arg(long = "vary", value_name = "KEY=V1,V2")]
     vary: Vec<String>,
-    /// Output directory (default runs/sweep/).
+    /// Output directory (default runs/sweep/): created, or replaced when the sweep completes if it
+    /// is a previous sweep's output; anything else there is refused (exit code 2).
     #[arg(long, default_value = "runs/sweep")]
     out: PathBuf,
     /// Parallel runs (default: all cores).
@@ -71,7 +73,7 @@ fn run_dir_name(name: &str, overrides: &[String]) -> String {
     s
 }
 
-pub fn run(args: &Args) -> Result<(), CliError> {
+pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     if args.jobs == Some(0) {
         return Err(CliError::input("--jobs 0: need at least one"));
     }
@@ -89,6 +91,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             runs.push((loaded, combo));
         }
     }
+    let inputs: Vec<PathBuf> = runs.iter().flat_map(|(l, _)| input_files(l)).collect();
+    let out = OutputDir::create(&args.out, "sweep", &inputs)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()
@@ -101,8 +105,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let results: Vec<serde_json::Value> = pool.install(|| {
         runs.par_iter()
             .map(|(loaded, combo)| {
-                let dir = args.out.join(run_dir_name(&loaded.name, combo));
+                let dir = out.path().join(run_dir_name(&loaded.name, combo));
                 let r = run_scenario(loaded, &RunOptions::new(dir.clone(), !args.no_plots));
+                let dir = out.final_path(&dir);
                 bar.inc(1);
                 bar.set_message(loaded.name.clone());
                 match r {
@@ -157,21 +162,20 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             r["step_time_us"]["p99"].as_f64().map_or(String::new(), |v| v.to_string())
         );
     }
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| CliError { code: 1, message: format!("{}: {e}", args.out.display()) })?;
     let table = json!({ "runs": results });
     let out_err = |e: tdectl_experiments::LogError| CliError { code: 1, message: e.to_string() };
-    write_atomically(&args.out.join("sweep.csv"), csv.as_bytes()).map_err(out_err)?;
+    write_atomically(&out.path().join("sweep.csv"), csv.as_bytes()).map_err(out_err)?;
     write_atomically(
-        &args.out.join("sweep.json"),
+        &out.path().join("sweep.json"),
         serde_json::to_string_pretty(&table).expect("json").as_bytes(),
     )
     .map_err(out_err)?;
+    out.commit()?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&table).expect("json"));
+        outln!("{}", serde_json::to_string_pretty(&table).expect("json"));
     } else {
-        print!("{csv}");
-        eprintln!("wrote {} and sweep.json", args.out.join("sweep.csv").display());
+        out!("{csv}");
+        errln!("wrote {} and sweep.json", args.out.join("sweep.csv").display());
     }
-    Ok(())
+    Ok(crate::Outcome::all(results.iter().map(|r| r["status"] == "ok")))
 }

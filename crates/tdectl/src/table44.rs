@@ -180,17 +180,17 @@ pub fn dissertation() -> [[bool; 4]; 5] {
 }
 
 pub fn print(props: &[Property]) {
-    println!("== Table 4.4 from the runs: simulation (dissertation); criteria in `tdectl table44 --help`");
-    println!("   {:<22} {:>12} {:>12} {:>12} {:>12}", "", "OSF", "TDEOSF", "HQP", "HIMPC");
+    outln!("== Table 4.4 from the runs: simulation (dissertation); criteria in `tdectl table44 --help`");
+    outln!("   {:<22} {:>12} {:>12} {:>12} {:>12}", "", "OSF", "TDEOSF", "HQP", "HIMPC");
     let mark = |b: bool| if b { "✓" } else { "×" };
     for (p, d) in props.iter().zip(dissertation()) {
         let cells: Vec<String> =
             (0..4).map(|i| format!("{:>8} ({})", mark(p.values[i]), mark(d[i]))).collect();
-        println!("   {:<22} {}", p.name, cells.join(" "));
+        outln!("   {:<22} {}", p.name, cells.join(" "));
     }
-    println!("   evidence:");
+    outln!("   evidence:");
     for p in props {
-        println!(
+        outln!(
             "   {}: {}",
             p.name,
             (0..4).map(|i| format!("{} — {}", CONTROLLERS[i], p.evidence[i])).collect::<Vec<_>>().join("; ")
@@ -211,12 +211,15 @@ pub fn to_json(props: &[Property]) -> Value {
         .collect::<Vec<_>>())
 }
 
-pub fn run(args: &Args) -> Result<(), CliError> {
-    let (props, _) = compute(&args.out)?;
+pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
+    let out = tdectl_files::OutputDir::create(&args.out, "table44", &[])?;
+    let (props, runs) = compute(out.path())?;
+    out.commit()?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&to_json(&props)).expect("finite"));
+        outln!("{}", serde_json::to_string_pretty(&to_json(&props)).expect("finite"));
     } else {
         print(&props);
     }
-    Ok(())
+    // Every run must have given a summary for the table to be evaluated.
+    Ok(crate::Outcome::all([runs.len() == jobs(&[]).len()]))
 }

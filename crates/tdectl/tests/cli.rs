@@ -343,3 +343,191 @@ fn run_dumps_qps_and_compare_overlays_runs_of_different_periods() {
     );
     assert!(!never.exists());
 }
+
+// ---- Exit codes, closed pipes, special files, interruption ----
+
+fn setpoint() -> String {
+    root().join("scenarios/planar3-pd-setpoint.toml").to_str().unwrap().to_string()
+}
+
+/// Overrides that make the stiff, unsaturated PD at 20 ms blow up.
+const BLOW_UP: [&str; 12] = [
+    "--set",
+    "sample_time=0.02",
+    "--set",
+    "controller.kp=5000.0",
+    "--set",
+    "controller.kd=0.0",
+    "--set",
+    "plant.saturate=false",
+    "--set",
+    "limits.torque=1e9",
+    "--no-plots",
+    "--json",
+];
+
+#[test]
+fn exit_codes_tell_a_diverged_run_from_success() {
+    let dir = scratch("exit");
+    let s = setpoint();
+    let ok = tdectl(&[
+        "run",
+        &s,
+        "--out",
+        dir.join("ok").to_str().unwrap(),
+        "--no-plots",
+        "--set",
+        "duration=0.5",
+    ]);
+    assert_eq!(ok.status.code(), Some(0), "{}", String::from_utf8_lossy(&ok.stderr));
+    let mut args = vec!["run", &s, "--out"];
+    let d = dir.join("div");
+    args.push(d.to_str().unwrap());
+    args.extend(BLOW_UP);
+    let div = tdectl(&args);
+    assert_eq!(div.status.code(), Some(1), "{}", String::from_utf8_lossy(&div.stderr));
+    let v: Value = serde_json::from_slice(&div.stdout).unwrap();
+    assert_eq!(v["status"], "diverged");
+    assert!(d.join("summary.json").is_file(), "a diverged run still writes its outputs");
+    // A sweep with one diverging run: 1, after writing every run.
+    let sw = dir.join("sweep");
+    let o = tdectl(&[
+        "sweep",
+        &s,
+        "--out",
+        sw.to_str().unwrap(),
+        "--no-plots",
+        "--set",
+        "sample_time=0.02",
+        "--set",
+        "controller.kd=0.0",
+        "--set",
+        "plant.saturate=false",
+        "--set",
+        "limits.torque=1e9",
+        "--vary",
+        "controller.kp=10,5000",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let runs = std::fs::read_dir(&sw).unwrap().filter(|e| e.as_ref().unwrap().path().is_dir()).count();
+    assert_eq!(runs, 2, "both runs written");
+    // Input errors: 2, whatever the input is.
+    let fifo = dir.join("fifo");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let o = dir.join("never");
+    let o = o.to_str().unwrap();
+    assert_bad_input(&["run", "/dev/zero", "--out", o], &["/dev/zero", "not a regular file"]);
+    assert_bad_input(&["run", fifo.to_str().unwrap(), "--out", o], &["a FIFO"]);
+    assert_bad_input(&["run", dir.to_str().unwrap(), "--out", o], &["a directory"]);
+    assert_bad_input(&["sweep", fifo.to_str().unwrap(), "--out", o], &["a FIFO"]);
+    assert_bad_input(
+        &["inspect", "--robot", "planar3", "--frame", "ee", "--state", "/dev/zero"],
+        &["not a regular file"],
+    );
+    assert_bad_input(
+        &["inspect", "--robot", "/dev/zero", "--frame", "ee", "--state", "x"],
+        &["not a regular file"],
+    );
+    assert_bad_input(&["run", &s, "--out", "/proc/no/such"], &["/proc"]);
+    let big = dir.join("big.toml");
+    std::fs::write(&big, vec![b'#'; (1 << 20) + 1]).unwrap();
+    assert_bad_input(&["run", big.to_str().unwrap(), "--out", o], &["larger than the 1048576 bytes"]);
+}
+
+#[test]
+fn a_closed_stdout_never_panics_and_the_outputs_are_still_written() {
+    let dir = scratch("pipe");
+    let s = setpoint();
+    let cases: Vec<(PathBuf, Vec<String>)> = vec![
+        (dir.join("run"), vec!["run".into(), s.clone(), "--json".into(), "--no-plots".into()]),
+        (dir.join("run-text"), vec!["run".into(), s.clone(), "--no-plots".into()]),
+        (
+            dir.join("sweep"),
+            vec![
+                "sweep".into(),
+                s.clone(),
+                "--vary".into(),
+                "controller.kp=50,60".into(),
+                "--no-plots".into(),
+            ],
+        ),
+    ];
+    for (out, mut args) in cases {
+        args.extend(["--out".into(), out.to_str().unwrap().into(), "--set".into(), "duration=0.5".into()]);
+        // `| head -0`: the reader is gone before the first byte.
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tdectl"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
+        assert!(out.is_dir(), "{args:?}: no output");
+    }
+}
+
+/// Entries of `dir` that are tdectl temporaries.
+fn temporaries(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tdectl-") || n.contains(".partial-"))
+        .collect()
+}
+
+/// Start a long run into `out` and send `signal` once its temporary exists.
+fn interrupt(out: &std::path::Path, signal: i32) -> std::process::Output {
+    let parent = out.parent().unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_tdectl"))
+        .args(["run", &setpoint(), "--out", out.to_str().unwrap(), "--set", "duration=100", "--no-plots"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while temporaries(parent).is_empty() {
+        assert!(started.elapsed().as_secs() < 60, "the run never started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    // SAFETY: signalling our own child process.
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, signal) }, 0);
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn an_interrupted_run_leaves_the_previous_output_whole_and_no_temporary() {
+    let dir = scratch("interrupt");
+    let out = dir.join("run");
+    let o = tdectl(&["run", &setpoint(), "--out", out.to_str().unwrap(), "--set", "duration=0.2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let files = |d: &std::path::Path| {
+        let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()))
+            .collect();
+        v.sort();
+        v
+    };
+    let before = files(&out);
+    for (signal, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143)] {
+        let o = interrupt(&out, signal);
+        assert_eq!(o.status.code(), Some(code), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(files(&out), before, "the previous output changed");
+        assert!(temporaries(&dir).is_empty(), "left behind: {:?}", temporaries(&dir));
+    }
+    // kill -9 cannot be caught: its temporary is removed by the next run beside it.
+    let o = interrupt(&out, libc::SIGKILL);
+    assert_eq!(o.status.code(), None);
+    assert_eq!(files(&out), before);
+    assert_eq!(temporaries(&dir).len(), 1);
+    let o =
+        tdectl(&["run", &setpoint(), "--out", out.to_str().unwrap(), "--set", "duration=0.2", "--no-plots"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(temporaries(&dir).is_empty(), "left behind: {:?}", temporaries(&dir));
+}

@@ -1,9 +1,12 @@
-//! The bad-input corpus (tests/corpus/, issue 9): every URDF and scenario file there must be
+//! The bad-input corpus (tests/corpus/): every URDF and scenario file there must be
 //! rejected by the binary with exit code 2, a message naming the field and the value (the
 //! substrings of tests/corpus/expected.toml), nothing on stdout, no panic and no output
 //! directory; plus command-line misuse. Every corpus file must have an expectation.
 //!
 //! Cases listed under `[known_gaps]` are run and reported with `eprintln!`, but do not fail.
+//!
+//! And a user's project (files, folders, links, an old run holding the user's notes): every
+//! writing command pointed at any of them is refused with exit code 2, and every byte survives.
 
 mod common;
 use common::{assert_bad_input, root, tdectl};
@@ -170,4 +173,147 @@ fn command_line_misuse_exits_2() {
     for p in [&out, &qp, &tmp.join("c.png")] {
         assert!(!p.exists(), "misuse created {}", p.display());
     }
+}
+
+// ---- Outputs never destroy what tdectl did not write ----
+
+/// Every file, folder and link below `dir` with its bytes (a link: its target).
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let m = std::fs::symlink_metadata(&p).unwrap();
+            let bytes = if m.is_dir() {
+                stack.push(p.clone());
+                b"<dir>".to_vec()
+            } else if m.is_symlink() {
+                std::fs::read_link(&p).unwrap().into_os_string().into_encoded_bytes()
+            } else {
+                std::fs::read(&p).unwrap()
+            };
+            out.push((p, bytes));
+        }
+    }
+    out.sort();
+    out
+}
+
+/// A user's project: a scenario, notes, a data folder, a thesis, links to them, a previous run
+/// into which the user saved a file, and a figure of their own.
+fn user_project(root_dir: &Path) -> PathBuf {
+    let p = root_dir.join("proj");
+    let w = |rel: &str, text: &str| {
+        let f = p.join(rel);
+        std::fs::create_dir_all(f.parent().unwrap()).unwrap();
+        std::fs::write(f, text).unwrap();
+    };
+    w("my.toml", "robot = \"planar3\"\nduration = 0.05\n[reference]\nkind = \"set_point\"\nq = [0.1, 0.0, 0.0]\n[controller]\nkind = \"pd\"\nkp = 100.0\nkd = 20.0\n");
+    w("notes.txt", "measurements of the real arm\n");
+    w("data/q.csv", "t,q0\n0,0\n");
+    w("thesis/thesis.tex", "\\documentclass{book}\n");
+    w("fig.png", "\u{89}PNG a figure of my own");
+    w("qp.jsonl", "{\"mine\": 1}\n");
+    std::os::unix::fs::symlink(p.join("thesis"), p.join("link-dir")).unwrap();
+    std::os::unix::fs::symlink(p.join("notes.txt"), p.join("link-file")).unwrap();
+    std::os::unix::fs::symlink(p.join("gone"), p.join("link-dangling")).unwrap();
+    let o = tdectl_in(&p, &["run", "my.toml", "--out", "old-run", "--no-plots"], &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    w("old-run/my-analysis.txt", "what I concluded\n");
+    p
+}
+
+fn tdectl_in(dir: &Path, args: &[&str], env: &[(&str, &Path)]) -> std::process::Output {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_tdectl"));
+    c.args(args).current_dir(dir);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().expect("run tdectl")
+}
+
+#[test]
+fn no_command_removes_or_overwrites_a_file_it_did_not_create() {
+    let tmp = scratch("user-files");
+    let proj = user_project(&tmp);
+    let proj_abs = proj.to_str().unwrap().to_string();
+    let parent_abs = tmp.to_str().unwrap().to_string();
+    let before = snapshot(&tmp);
+    let dirs = [
+        ".",
+        "..",
+        "./",
+        "thesis",
+        "thesis/",
+        "thesis/..",
+        "data",
+        "notes.txt",
+        "link-dir",
+        "link-file",
+        "link-dangling",
+        "old-run",
+        "fig.png",
+        "/",
+        &proj_abs,
+        &parent_abs,
+    ];
+    let mut failures = Vec::new();
+    let mut check = |args: Vec<&str>, env: &[(&str, &Path)]| {
+        let o = tdectl_in(&proj, &args, env);
+        let err = String::from_utf8_lossy(&o.stderr);
+        if o.status.code() != Some(2) || err.contains("panicked") || !err.contains("refused") {
+            failures.push(format!("{args:?}: exit {:?}: {}", o.status.code(), err.trim_end()));
+        }
+    };
+    for d in dirs {
+        check(vec!["run", "my.toml", "--out", d], &[]);
+        check(vec!["sweep", "my.toml", "--vary", "controller.kp=50,60", "--out", d], &[]);
+        check(vec!["reproduce", "--quick", "--only", "ch3-s1", "--out", d], &[]);
+        check(vec!["table44", "--out", d], &[]);
+        check(vec!["faults", "--out", d], &[]);
+        check(vec!["demo", "--samples", "5", "--no-table", "--out", d], &[]);
+    }
+    // Single output files: a user's figure, a user's JSON lines, the scenario itself, a link.
+    for f in ["fig.png", "notes.txt", "my.toml", "link-file", "thesis", "qp.jsonl"] {
+        check(vec!["compare", "old-run", "--columns", "q0", "--out", f], &[]);
+        check(vec!["run", "my.toml", "--out", "new-run", "--dump-qp", f], &[]);
+    }
+    // The home directory, whatever it is.
+    check(vec!["run", "my.toml", "--out", "thesis"], &[("HOME", &proj.join("thesis"))]);
+    assert!(failures.is_empty(), "{} command(s) not refused:\n{}", failures.len(), failures.join("\n"));
+    assert_eq!(snapshot(&tmp), before, "a user's file changed");
+    assert!(!proj.join("new-run").exists(), "a refused --dump-qp left a run behind");
+}
+
+#[test]
+fn a_previous_output_is_replaced_whole_and_only_by_the_same_command() {
+    let tmp = scratch("replace");
+    let proj = user_project(&tmp);
+    std::fs::remove_file(proj.join("old-run/my-analysis.txt")).unwrap();
+    // run over run: replaced whole; sweep over a run: refused.
+    let old_log = std::fs::read(proj.join("old-run/log.csv")).unwrap();
+    assert!(!proj.join("old-run/joints.png").exists());
+    let o = tdectl_in(&proj, &["run", "my.toml", "--out", "old-run", "--set", "controller.kp=80"], &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_ne!(std::fs::read(proj.join("old-run/log.csv")).unwrap(), old_log, "not replaced");
+    assert!(std::fs::read_dir(proj.join("old-run")).unwrap().any(|e| e
+        .unwrap()
+        .path()
+        .extension()
+        .is_some_and(|x| x == "png")));
+    let o = tdectl_in(&proj, &["sweep", "my.toml", "--vary", "controller.kp=50,60", "--out", "old-run"], &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a `sweep` output"));
+    // A figure and a dump tdectl wrote are replaced by the next.
+    for _ in 0..2 {
+        let o = tdectl_in(&proj, &["compare", "old-run", "--columns", "q0", "--out", "mine.png"], &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let leftovers: Vec<String> = std::fs::read_dir(&proj)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tdectl-") || n.contains(".partial-") || n.ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporaries left: {leftovers:?}");
 }

@@ -41,7 +41,7 @@ impl CsvTrajectory {
     /// Read a file for `n` joints; errors name the path, line, column and value.
     pub fn from_path(path: impl AsRef<Path>, n: usize) -> ReferenceResult<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
+        let text = tdectl_files::read_to_string(path, tdectl_files::Limit::Csv)
             .map_err(|source| ReferenceError::Io { path: path.to_path_buf(), source })?;
         Self::parse(&text, n, &path.display().to_string())
     }
