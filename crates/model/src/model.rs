@@ -531,7 +531,7 @@ impl Model {
     /// A copy with every body's URDF inertia (mass, first moment, rotational inertia) scaled by
     /// `inertia`, rotor inertia by `armature`, viscous friction by `viscous` and Coulomb friction
     /// by `coulomb`, and no payloads: an "identified" model with systematic errors, as given to
-    /// model-based baselines (DESIGN.md: 0.85, 0.8, 0.5, 0).
+    /// model-based baselines (docs/ARCHITECTURE.md: 0.85, 0.8, 0.5, 0).
     pub fn scaled(&self, inertia: f64, armature: f64, viscous: f64, coulomb: f64) -> Result<Model> {
         for (field, v) in
             [("inertia", inertia), ("armature", armature), ("viscous", viscous), ("coulomb", coulomb)]

@@ -1,4 +1,4 @@
-//! The built-in robots are what DESIGN.md specifies, and planar3 meets the TDE condition.
+//! The built-in robots are what docs/ARCHITECTURE.md specifies, and planar3 meets the TDE condition.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -1,5 +1,5 @@
 //! Faults injected into the closed loop, and the watchdog that keeps the command safe when the
-//! controller fails (issue 9).
+//! controller fails.
 //!
 //! Faults act on what the controller sees or on the timing: a non-finite value in one measured
 //! quantity, an encoder bias (a spike when short, an offset jump when it lasts; seen through the

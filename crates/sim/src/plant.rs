@@ -14,7 +14,7 @@ pub struct Friction {
     pub viscous: Vec<f64>,
     /// Coulomb level per joint, N·m.
     pub coulomb: Vec<f64>,
-    /// Velocity scale v_c of the smooth sign, rad/s (DESIGN.md: 0.01).
+    /// Velocity scale v_c of the smooth sign, rad/s (docs/ARCHITECTURE.md: 0.01).
     pub coulomb_velocity: f64,
     /// Stribeck excess (breakaway − Coulomb) per joint, N·m; zero turns it off.
     pub stribeck: Vec<f64>,

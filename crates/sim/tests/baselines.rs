@@ -1,7 +1,7 @@
 //! The Ch. 2–3 baselines in closed loop on planar3: ASMC/TSMC, ABS, computed torque.
 //!
 //! Setting of every run: planar3 with its URDF friction (viscous and smooth Coulomb), 1 kHz,
-//! quantized encoders (`SensorSettings::dissertation`), the DESIGN.md joint sinusoid for 10 s, a
+//! quantized encoders (`SensorSettings::dissertation`), the docs/ARCHITECTURE.md joint sinusoid for 10 s, a
 //! 10 N·m torque limit in the controllers (the actuators' limit too). The RMS bounds (degrees)
 //! are loose, about 2–5× what the controllers reach here (printed with `--nocapture`), so that
 //! they catch a broken controller, not a retuning. Where a property is hidden by the encoder

@@ -1,4 +1,4 @@
-//! Property tests (issue 9, reliability): for every controller, ≥ 10⁴ random states, references and
+//! Property tests (reliability): for every controller, ≥ 10⁴ random states, references and
 //! measurements give a finite torque within the limits, or an error — never a panic.
 //!
 //! Each controller is stepped along a seeded random sequence made of segments: independent samples

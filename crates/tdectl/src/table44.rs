@@ -4,7 +4,7 @@
 //! Runs (compiled-in scenario files, 1 kHz, 10 s; RT3 16 s): RT1, RT2, RT3 on planar3, RT4 on
 //! iiwa14, and RT2 again with the velocity limit tightened to 60°/s. Criteria:
 //! - **robust**: level-1 RMS error on RT1 below 1 mm on every coordinate (the nominal model of the
-//!   model-based controllers is DESIGN.md's, wrong by 15–50 %, with unmodelled Coulomb friction);
+//!   model-based controllers is docs/ARCHITECTURE.md's, wrong by 15–50 %, with unmodelled Coulomb friction);
 //! - **dynamically consistent**: RT2 runs to the end and its level-1 RMS is at most twice that
 //!   of RT1 (a conflicting lower level does not degrade the higher one);
 //! - **singularity-free**: RT2 (algorithmic singularity of null-space methods), RT3 (straight

@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 use std::str::FromStr;
 use tdectl_control::ReferenceSample;
 
-/// Joint sinusoids q = q_c + A·sin(2π·φ(t)/T) — the Ch. 2–3 references (Fig. 2.3; DESIGN.md:
+/// Joint sinusoids q = q_c + A·sin(2π·φ(t)/T) — the Ch. 2–3 references (Fig. 2.3; docs/ARCHITECTURE.md:
 /// A = [0.5, 0.2, 0.8] rad, q_c = [0, 0, 0.6] rad, T = 5 s).
 ///
 /// Started at rest by the time warp φ: φ̇(t) = s(t/ramp) with the minimum-jerk law s, so
@@ -34,7 +34,7 @@ impl JointSinusoid {
         Ok(Self { center, amplitude, period, warp: RampWarp { ramp } })
     }
 
-    /// The dissertation's planar3 sinusoids (DESIGN.md): q_c = [0, 0, 0.6] rad,
+    /// The dissertation's planar3 sinusoids (docs/ARCHITECTURE.md): q_c = [0, 0, 0.6] rad,
     /// A = [0.5, 0.2, 0.8] rad, T = 5 s, ramp 1 s.
     pub fn dissertation_default() -> Self {
         Self {
