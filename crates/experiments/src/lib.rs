@@ -10,6 +10,7 @@
 mod bench;
 mod build;
 mod error;
+mod health;
 pub mod log;
 pub mod metrics;
 pub mod plot;
@@ -20,6 +21,7 @@ pub mod scenario;
 pub use bench::{bench_scenario, BenchReport};
 pub use build::input_files;
 pub use error::{ExperimentError, ExperimentResult};
+pub use health::{HealthThresholds, Warning};
 pub use log::{write_atomically, LogError, RunLog};
 pub use plot::{is_tdectl_png, plot_panels, plot_xy, Panel, PlotError, Series};
 pub use qp_dump::{QpDump, StepRange};

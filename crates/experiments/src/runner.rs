@@ -4,6 +4,7 @@
 
 use crate::build::{build_reference, initial_configuration, input_files};
 use crate::error::{ExperimentError, ExperimentResult};
+use crate::health::{HealthInputs, Warning};
 use crate::log::{write_atomically, RunLog};
 use crate::metrics::{ErrorStats, JointCost, QpStats, StepTimes, TaskCost, Violation};
 use crate::plot::{plot_panels, plot_xy, Panel, Series};
@@ -87,9 +88,10 @@ pub struct Summary {
     pub controller: String,
     /// Robot name.
     pub robot: String,
-    /// `ok`, `diverged`, or `failed: <why>`.
+    /// `ok`, `limits_violated` (an ok run whose true state left a position or velocity limit
+    /// beyond the `[health]` tolerance), `diverged`, or `failed: <why>`.
     pub status: String,
-    /// Why it diverged, if it did.
+    /// Why it diverged, which limit was violated, or when it failed.
     pub status_detail: Option<String>,
     /// Simulated time reached, s.
     pub simulated_time: f64,
@@ -128,6 +130,8 @@ pub struct Summary {
     pub torque_finite: bool,
     /// Wall time of the closed loop, s.
     pub wall_time_s: f64,
+    /// What the health checks found below a change of status (docs/scenarios.md, `[health]`).
+    pub warnings: Vec<Warning>,
 }
 
 /// The watchdog's periods.
@@ -554,6 +558,27 @@ fn m_bar_ch4(spec: &Option<ScalarOrVec>, s: &Scenario, n: usize) -> ExperimentRe
             reason: format!("no dissertation default for robot '{}': give M̄ per joint", s.robot),
         }),
     }
+}
+
+/// M̄ = ḡ⁻¹ of a controller that uses time-delay estimation (for the TDE stability check), or
+/// `None` for the model-based and PD controllers.
+fn tde_m_bar(s: &Scenario, n: usize) -> ExperimentResult<Option<Vec<f64>>> {
+    let inverse = |g: Vec<f64>| Some(g.iter().map(|g| 1.0 / g).collect());
+    Ok(match &s.controller {
+        ControllerSpec::Ibs { g_bar: g, .. }
+        | ControllerSpec::Tdc { g_bar: g, .. }
+        | ControllerSpec::Aismc { g_bar: g, .. }
+        | ControllerSpec::Impc { g_bar: g, .. }
+        | ControllerSpec::Asmc(AsmcSpec { g_bar: g, .. })
+        | ControllerSpec::Tsmc(AsmcSpec { g_bar: g, .. }) => inverse(g_bar(g, s, n)?),
+        ControllerSpec::Himpc(h) | ControllerSpec::Hiqp(h) => Some(m_bar_ch4(&h.m_bar, s, n)?),
+        ControllerSpec::Tdeosf(b) => Some(m_bar_ch4(&b.m_bar, s, n)?),
+        ControllerSpec::Pd { .. }
+        | ControllerSpec::Abs { .. }
+        | ControllerSpec::ComputedTorque { .. }
+        | ControllerSpec::Osf(_)
+        | ControllerSpec::Hqp(_) => None,
+    })
 }
 
 /// The reference's tasks with K_P, K_V per task (Tables 4.1 / 4.5 by default: 200 / 10 for the
@@ -1208,7 +1233,7 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
             (format!("failed: {reason}"), Some(format!("t = {time:.3} s")))
         }
     };
-    let summary = Summary {
+    let mut summary = Summary {
         scenario: loaded.name.clone(),
         controller: controller_name,
         robot: s.robot.clone(),
@@ -1241,7 +1266,30 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
         max_torque_ratio,
         torque_finite,
         wall_time_s,
+        warnings: Vec::new(),
     };
+    // Health, from the log and the summary: limits_violated ends an ok run; the rest warns.
+    // (It cannot fail here: the controller was built from the same ḡ.)
+    let m_bar = tde_m_bar(s, n).ok().flatten();
+    let (violated, warnings) = crate::health::assess(
+        &summary,
+        &HealthInputs {
+            model: &model,
+            payload_events: &cl.payload_events,
+            position_limits: &pos_lim,
+            velocity_limits: &vel_lim,
+            torque_limits: &tau_lim,
+            m_bar: m_bar.as_deref(),
+            template: &template,
+            log: &log,
+            spec: &s.health,
+        },
+    );
+    if let Some(detail) = violated {
+        summary.status = "limits_violated".into();
+        summary.status_detail = Some(detail);
+    }
+    summary.warnings = warnings;
     match write_outputs(&summary, &log, &template, &diag_names, opts.plots, out) {
         Ok(()) => {}
         Err(e) => {

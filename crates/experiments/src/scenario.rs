@@ -54,6 +54,9 @@ pub struct Scenario {
     /// The safe action when the controller fails (none: such a run ends `failed`).
     #[serde(default)]
     pub watchdog: Option<WatchdogSpec>,
+    /// Thresholds of the run's health checks (status `limits_violated`, warnings).
+    #[serde(default)]
+    pub health: HealthSpec,
 }
 
 fn default_sample_time() -> f64 {
@@ -757,6 +760,77 @@ fn default_velocity_factor() -> f64 {
     10.0
 }
 
+/// Thresholds of the health checks (docs/scenarios.md, `[health]`); omitted: the defaults of
+/// `HealthThresholds` in the health module. A value looser than the default is used, and the run
+/// gets a `health_loosened` warning naming it.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HealthSpec {
+    /// `limits_violated` when a joint's largest excess of a position or velocity limit is more
+    /// than this fraction of the limit (position: of the range's half-width) (0.05).
+    #[serde(default)]
+    pub limit_excess: Option<f64>,
+    /// … or when it is beyond that limit for more than this in total, s (0.05).
+    #[serde(default)]
+    pub limit_time: Option<f64>,
+    /// `position_excess` / `velocity_excess` when a smaller excess is more than this fraction of
+    /// the limit (0: any excess).
+    #[serde(default)]
+    pub excess_warning: Option<f64>,
+    /// `torque_chatter` when the RMS of τ(k) − τ(k−1) is more than this fraction of the joint's
+    /// torque limit.
+    #[serde(default)]
+    pub torque_chatter: Option<f64>,
+    /// `at_velocity_limit` when a joint is within 1 % of its velocity limit for more than this
+    /// fraction of the run.
+    #[serde(default)]
+    pub at_velocity_limit: Option<f64>,
+    /// `at_torque_limit` when a joint's command is at its torque limit for more than this
+    /// fraction of the run.
+    #[serde(default)]
+    pub at_torque_limit: Option<f64>,
+    /// `null_space_drift` when the RMS joint velocity in the null space of the stacked task
+    /// Jacobians is more than this, rad/s.
+    #[serde(default)]
+    pub null_space_drift: Option<f64>,
+    /// `qp_softened` when more steps than this softened their state constraints (0).
+    #[serde(default)]
+    pub qp_softened: Option<f64>,
+    /// `qp_fallback` when more steps than this fell back on the last plan (0).
+    #[serde(default)]
+    pub qp_fallback: Option<f64>,
+    /// `tde_unstable` when an eigenvalue of M(q)⁻¹M̄ exceeds this (2, the TDE stability bound).
+    #[serde(default)]
+    pub tde_eigenvalue: Option<f64>,
+    /// `task_unreachable` when a position task's error stays above this over the second half of
+    /// the run, m.
+    #[serde(default)]
+    pub task_error_position: Option<f64>,
+    /// … an orientation or joint task's, rad.
+    #[serde(default)]
+    pub task_error_angle: Option<f64>,
+}
+
+impl HealthSpec {
+    /// Every key with its value, in the documented order.
+    pub fn entries(&self) -> [(&'static str, Option<f64>); 12] {
+        [
+            ("limit_excess", self.limit_excess),
+            ("limit_time", self.limit_time),
+            ("excess_warning", self.excess_warning),
+            ("torque_chatter", self.torque_chatter),
+            ("at_velocity_limit", self.at_velocity_limit),
+            ("at_torque_limit", self.at_torque_limit),
+            ("null_space_drift", self.null_space_drift),
+            ("qp_softened", self.qp_softened),
+            ("qp_fallback", self.qp_fallback),
+            ("tde_eigenvalue", self.tde_eigenvalue),
+            ("task_error_position", self.task_error_position),
+            ("task_error_angle", self.task_error_angle),
+        ]
+    }
+}
+
 /// A scenario read from a file, with the directory relative paths start from.
 #[derive(Clone, Debug)]
 pub struct LoadedScenario {
@@ -890,5 +964,14 @@ fn check_numbers(s: &Scenario) -> ExperimentResult<()> {
     }
     positive("divergence.position_margin", s.divergence.position_margin)?;
     positive("divergence.velocity_factor", s.divergence.velocity_factor)?;
+    for (key, value) in s.health.entries() {
+        if let Some(v) = value.filter(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err(ExperimentError::Scenario {
+                key: format!("health.{key}"),
+                value: format!("{v}"),
+                reason: "a threshold must be finite and not negative".into(),
+            });
+        }
+    }
     Ok(())
 }
