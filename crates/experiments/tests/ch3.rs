@@ -6,6 +6,10 @@ use std::path::PathBuf;
 use tdectl_experiments::*;
 
 fn run(file: &str, overrides: &[&str]) -> Summary {
+    run_expecting(file, overrides, "ok")
+}
+
+fn run_expecting(file: &str, overrides: &[&str], status: &str) -> Summary {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     let mut o: Vec<String> = vec!["duration=6.0".into()];
     o.extend(overrides.iter().map(|s| s.to_string()));
@@ -13,7 +17,7 @@ fn run(file: &str, overrides: &[&str]) -> Summary {
     let dir = std::env::temp_dir().join(format!("tdectl-ch3-{}-{}", std::process::id(), loaded.name));
     let s = run_scenario(&loaded, &RunOptions::new(&dir, false)).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
-    assert_eq!(s.status, "ok", "{file}");
+    assert_eq!(s.status, status, "{file}: {:?}", s.status_detail);
     s
 }
 
@@ -42,13 +46,19 @@ fn scenario_1_impc_has_a_far_lower_cost_than_tdc_and_tsmc() {
 #[test]
 fn tightened_limits_hold_torque_exactly_and_states_nearly() {
     // Scenario 2: 2 N·m. Scenario 3: 1.1 rad. Scenario 4: 0.8 rad/s. Scenario 5: both 2 and 3.
-    for (file, position, velocity, torque) in [
-        ("scenarios/ch3/s2-impc.toml", 2.0, 2.0, 2.0),
-        ("scenarios/ch3/s3-impc.toml", 1.1, 2.0, 4.0),
-        ("scenarios/ch3/s4-impc.toml", 2.0, 0.8, 4.0),
-        ("scenarios/ch3/s5-impc.toml", 1.1, 2.0, 2.0),
+    // Scenario 4's joint 3 rides its velocity limit and is beyond it (by 2 %) for longer than the
+    // 50 ms the health check tolerates: limits_violated, naming the joint.
+    for (file, position, velocity, torque, status) in [
+        ("scenarios/ch3/s2-impc.toml", 2.0, 2.0, 2.0, "ok"),
+        ("scenarios/ch3/s3-impc.toml", 1.1, 2.0, 4.0, "ok"),
+        ("scenarios/ch3/s4-impc.toml", 2.0, 0.8, 4.0, "limits_violated"),
+        ("scenarios/ch3/s5-impc.toml", 1.1, 2.0, 2.0, "ok"),
     ] {
-        let s = run(file, &[]);
+        let s = run_expecting(file, &[], status);
+        if status != "ok" {
+            let detail = s.status_detail.as_deref().unwrap_or_default();
+            assert!(detail.starts_with("joint 2 velocity"), "{file}: {detail}");
+        }
         let v = &s.violations;
         eprintln!(
             "{file}: rms {:?}; excess q {:.2e} q̇ {:.2e} τ {:.2e}",

@@ -58,7 +58,8 @@ fn run_and_replay(file: &str, overrides: &[&str], steps: &str, name: &str) -> Re
         dump_qp: Some(QpDump { path: dump.clone(), steps: StepRange::parse(steps).unwrap() }),
     };
     let summary = run_scenario(&loaded, &opts).unwrap();
-    assert_eq!(summary.status, "ok");
+    // The run completes (a start outside a tightened limit ends it limits_violated).
+    assert!(matches!(summary.status.as_str(), "ok" | "limits_violated"), "{}", summary.status);
     let log = RunLog::read_csv(&dir.join("run/log.csv")).unwrap();
     let text = std::fs::read_to_string(&dump).unwrap();
     let mut matrices: HashMap<String, Matrices> = HashMap::new();

@@ -80,8 +80,13 @@ fn every_controller_kind_runs_from_a_scenario() {
         ("computed_torque", ", model = \"exact\""),
     ] {
         let over = format!("controller={{kind = \"{kind}\"{extra}}}");
-        let s = run_text(SETPOINT, &[over.as_str(), "duration=0.5"], &dir.join(kind), false);
-        assert_eq!(s.status, "ok", "{kind}{extra}");
+        // A small step: the full one drives joint 2 past its velocity limit (limits_violated).
+        let small = "reference.q=[0.05, -0.03, 0.05]";
+        let s = run_text(SETPOINT, &[over.as_str(), small, "duration=0.5"], &dir.join(kind), false);
+        // The "exact" model has the URDF's viscous friction, which it compensates; this plant has
+        // none, so the compensation is negative damping and the joints run away within 0.5 s.
+        let expected = if extra.contains("exact") { "limits_violated" } else { "ok" };
+        assert_eq!(s.status, expected, "{kind}{extra}: {:?}", s.status_detail);
         assert!(s.rms.iter().all(|r| r.is_finite()));
     }
     for (over, needles) in [
@@ -317,4 +322,191 @@ fn payloads_and_disturbances_change_the_run() {
     );
     assert_ne!(base.rms, loaded.rms);
     assert!(pushed.rms[0] > base.rms[0], "{:?} vs {:?}", pushed.rms, base.rms);
+}
+
+// ---- Health: limits_violated, warnings, [health] ----
+
+fn run_file(file: &str, overrides: &[&str], name: &str) -> Summary {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let loaded = load_scenario(&root().join(file), &o).unwrap_or_else(|e| panic!("{file}: {e}"));
+    let out = scratch(name).join("run");
+    let s = run_scenario(&loaded, &RunOptions::new(&out, false)).unwrap_or_else(|e| panic!("{file}: {e}"));
+    // Whatever the status, every output is written, with the status and the warnings.
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["status"], s.status.as_str());
+    assert_eq!(json["warnings"].as_array().map(Vec::len), Some(s.warnings.len()));
+    assert!(out.join("log.csv").is_file());
+    s
+}
+
+fn codes(s: &Summary) -> Vec<(&str, &str)> {
+    s.warnings.iter().map(|w| (w.code.as_str(), w.subject.as_str())).collect()
+}
+
+fn has(s: &Summary, code: &str) -> bool {
+    s.warnings.iter().any(|w| w.code == code)
+}
+
+/// planar3, a 2-D end-effector task (one redundant joint) from the start pose (0, 1, 1) rad.
+const CARTESIAN: &str = r#"
+robot = "planar3"
+duration = 2.0
+initial_q = [0.0, 1.0, 1.0]
+[reference]
+kind = "cartesian_waypoints"
+frame = "ee"
+times = [0.0, 2.0]
+positions = [[0.33725, 0.52523, 0.0], [-0.3, 0.6, 0.0]]
+axes = [0, 1]
+[controller]
+kind = "himpc"
+"#;
+
+#[test]
+fn health_an_unstable_g_bar_violates_the_limits_and_the_dissertations_is_ok() {
+    // The dissertation's ḡ = diag(14, 32, 80): ok and nothing to warn about.
+    let good = run_file("scenarios/ch2/table2.1-ibs.toml", &["duration=2.0"], "gbar-good");
+    assert_eq!(good.status, "ok");
+    assert!(good.warnings.is_empty(), "{:?}", good.warnings);
+    // ḡ = 0.05: TDE unstable, the torque saturated, joint 2 far beyond its velocity limit.
+    let bad =
+        run_file("scenarios/ch2/table2.1-ibs.toml", &["duration=2.0", "controller.g_bar=0.05"], "gbar-bad");
+    assert_eq!(bad.status, "limits_violated");
+    let detail = bad.status_detail.clone().unwrap();
+    assert!(detail.starts_with("joint 2 velocity") && detail.contains("1.7453"), "{detail}");
+    for code in ["torque_chatter", "at_velocity_limit", "at_torque_limit", "tde_unstable"] {
+        assert!(has(&bad, code), "{code} missing: {:?}", codes(&bad));
+    }
+    let tde = bad.warnings.iter().find(|w| w.code == "tde_unstable").unwrap();
+    assert!(tde.value > 2.0 && tde.threshold == 2.0 && tde.subject == "run", "{tde:?}");
+    // A failed run keeps its status.
+    let failed = run_file("scenarios/ch4/rt3-osf.toml", &["duration=0.1"], "failed");
+    assert!(failed.status.starts_with("failed:"), "{}", failed.status);
+}
+
+#[test]
+fn health_every_warning_code_is_provoked_and_absent_on_healthy_runs() {
+    // Healthy task-space run: ok, no warning (no null space, targets reached, TDE stable).
+    let rt1 = run_file("scenarios/ch4/rt1-himpc.toml", &["duration=1.0"], "rt1");
+    assert_eq!(rt1.status, "ok");
+    assert!(rt1.warnings.is_empty(), "{:?}", rt1.warnings);
+
+    // A PD step with a light damping overshoots a position limit set just below its peak:
+    // 1.2 mrad for 32 ms, below the limits_violated tolerance → position_excess.
+    let pd = run_text(
+        SETPOINT,
+        &[
+            "controller={kind = \"pd\", kp = 20.0, kd = 0.6}",
+            "reference.q=[0.0, 0.0, 0.05]",
+            "limits.position=[2.6, 2.6, 0.0595]",
+        ],
+        &scratch("overshoot").join("run"),
+        false,
+    );
+    assert_eq!(pd.status, "ok", "{:?}", pd.status_detail);
+    assert_eq!(codes(&pd), [("position_excess", "joint 2")]);
+
+    // IMPC started outside a tightened position limit: limits_violated on that joint, a brief
+    // small velocity excess, softened QPs.
+    let soft = run_file("scenarios/ch3/s3-impc.toml", &["duration=0.3", "limits.position=0.5"], "soft");
+    assert_eq!(soft.status, "limits_violated");
+    assert!(
+        soft.status_detail.as_deref().unwrap().starts_with("joint 2 position"),
+        "{:?}",
+        soft.status_detail
+    );
+    assert!(codes(&soft).contains(&("velocity_excess", "joint 2")), "{:?}", codes(&soft));
+    assert!(has(&soft, "qp_softened"));
+
+    // One iteration per QP: some steps solve nothing and fall back on the last plan.
+    let capped =
+        run_file("scenarios/ch3/s1-impc.toml", &["duration=1.0", "controller.max_iterations=1"], "cap");
+    assert!(has(&capped, "qp_fallback"), "{:?}", codes(&capped));
+    let impc = run_file("scenarios/ch3/s1-impc.toml", &["duration=1.0"], "impc");
+    assert!(impc.warnings.is_empty(), "{:?}", impc.warnings);
+
+    // torque_chatter, at_velocity_limit, at_torque_limit, tde_unstable: the ḡ = 0.05 test above.
+
+    // A redundant arm: HIMPC leaves the null space of the 2-D task undamped, TDEOSF damps it.
+    let dir = scratch("null");
+    let himpc = run_text(CARTESIAN, &[], &dir.join("himpc"), false);
+    assert_eq!(himpc.status, "ok", "{:?}", himpc.status_detail);
+    assert_eq!(codes(&himpc), [("null_space_drift", "run")]);
+    let tdeosf = run_text(CARTESIAN, &["controller.kind=\"tdeosf\""], &dir.join("tdeosf"), false);
+    assert!(tdeosf.warnings.is_empty(), "{:?}", tdeosf.warnings);
+
+    // A target 1.3 m from the base of a 0.9 m arm.
+    let far = run_text(
+        CARTESIAN,
+        &[
+            "duration=1.0",
+            "reference.times=[0.0, 1.0]",
+            "reference.positions=[[0.33725, 0.52523, 0.0], [1.2, 0.5, 0.0]]",
+        ],
+        &dir.join("far"),
+        false,
+    );
+    let w = far.warnings.iter().find(|w| w.code == "task_unreachable").expect("task_unreachable");
+    assert_eq!(w.subject, "task ee_xy");
+    assert!((w.value - 1.3).abs() < 1e-3 && (w.threshold - 0.9).abs() < 1e-9, "{w:?}");
+}
+
+#[test]
+fn health_thresholds_tighten_loosen_and_reject_bad_values() {
+    // Tighter than the default: used, no health_loosened (IBS changes τ by 12 % of its limit
+    // RMS per step on joint 0, under the default 25 %).
+    let tight =
+        run_file("scenarios/ch2/table2.1-ibs.toml", &["duration=1.0", "health.torque_chatter=0.05"], "tight");
+    assert_eq!(codes(&tight), [("torque_chatter", "joint 0"), ("torque_chatter", "joint 1")]);
+    assert_eq!(tight.warnings[0].threshold, 0.05);
+    // An error that never comes below a tightened threshold: task_unreachable.
+    let rt1 = run_file(
+        "scenarios/ch4/rt1-himpc.toml",
+        &["duration=1.0", "health.task_error_position=1e-9"],
+        "rt1t",
+    );
+    assert!(codes(&rt1).contains(&("task_unreachable", "task ee_xy")), "{:?}", codes(&rt1));
+
+    // Looser: used, and said. With ḡ = 0.05 the excess is within a tolerance of 10 × the limit
+    // and 100 s: the run is ok, the excess a warning, and both loosened keys are named.
+    let loose = run_file(
+        "scenarios/ch2/table2.1-ibs.toml",
+        &["duration=1.0", "controller.g_bar=0.05", "health.limit_excess=10", "health.limit_time=100"],
+        "loose",
+    );
+    assert_eq!(loose.status, "ok", "{:?}", loose.status_detail);
+    let loosened: Vec<&Warning> = loose.warnings.iter().filter(|w| w.code == "health_loosened").collect();
+    assert_eq!(loosened.len(), 2, "{:?}", loose.warnings);
+    assert_eq!(
+        (loosened[0].subject.as_str(), loosened[0].value, loosened[0].threshold),
+        ("health.limit_excess", 10.0, 0.05)
+    );
+    assert_eq!(
+        (loosened[1].subject.as_str(), loosened[1].value, loosened[1].threshold),
+        ("health.limit_time", 100.0, 0.05)
+    );
+    assert!(loosened[1].message.contains("health.limit_time") && loosened[1].message.contains("0.05"));
+    assert!(has(&loose, "velocity_excess"));
+    // The default is not loosened.
+    let same =
+        run_file("scenarios/ch2/table2.1-ibs.toml", &["duration=0.5", "health.tde_eigenvalue=2.0"], "same");
+    assert!(same.warnings.is_empty(), "{:?}", same.warnings);
+
+    // Bad values name the key and the value; no run starts.
+    for (over, needles) in [
+        ("health.limit_time=-1.0", vec!["health.limit_time", "-1"]),
+        ("health.torque_chatter=nan", vec!["health.torque_chatter", "NaN"]),
+        ("health.tde_eigenvalue=inf", vec!["health.tde_eigenvalue", "inf"]),
+        ("health.qp_softened=-3", vec!["health.qp_softened", "-3"]),
+        ("health.chatter=0.1", vec!["chatter"]),
+        ("health.limit_excess=\"tight\"", vec!["limit_excess"]),
+    ] {
+        let e = err(SETPOINT, &[over]);
+        for n in needles {
+            assert!(e.contains(n), "--set {over}: '{n}' not in: {e}");
+        }
+    }
+    let o = vec!["health.limit_time=-1.0".to_string()];
+    assert!(matches!(parse_scenario(SETPOINT, &o, "t.toml"), Err(ExperimentError::Scenario { .. })));
 }
