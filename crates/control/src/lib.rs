@@ -1,31 +1,41 @@
 //! `tdectl-control`: the [`Controller`] trait, what a controller sees ([`Measurement`],
-//! [`ReferenceSample`]) and the controllers.
+//! [`ReferenceSample`]) and the controllers of the dissertation and their baselines.
 //!
-//! Done: the interface (with a reference preview for predictive controllers and
-//! [`QpSnapshot`]s of the QPs a step solved), TDE ([`tde`]), IBS/TDC ([`ibs`]), AISMC
-//! ([`aismc`]), ASMC/TSMC ([`asmc`]), ABS ([`abs`]), computed torque, PD, CARE/DARE
-//! ([`riccati`]) and IMPC ([`impc`], Ch. 3). To come: HIMPC and the task-space baselines
-//! (issue 7).
+//! The source is grouped by family, one folder each:
+//! - `joint/` — joint-space control: time-delay estimation ([`tde`]), IBS/TDC ([`ibs`]), AISMC
+//!   ([`aismc`]), ASMC/TSMC ([`asmc`]), ABS ([`abs`]), computed torque ([`computed_torque`]), PD
+//!   ([`pd`]);
+//! - `predictive/` — MPC on the TDE model: IMPC ([`impc`], Ch. 3) and HIMPC/HIQP ([`himpc`], Ch. 4);
+//! - `task/` — the task model ([`task`]: task specifications, hierarchies, their evaluation) and
+//!   the non-predictive task-space controllers OSF ([`osf`]), TDEOSF ([`tdeosf`]), HQP ([`hqp`]);
+//! - `linalg/` — the algebraic Riccati equations CARE/DARE ([`riccati`]).
+//!
+//! Every controller module is re-exported at the crate root, so a path names the controller and
+//! not the folder (`tdectl_control::aismc::Aismc`, `tdectl_control::impc::ImpcConfig`); the
+//! family modules are private, which leaves one public path per item. `task` is the exception:
+//! it is both the public task-model module and the folder of its controllers, so
+//! `task::osf` is the same module as [`osf`].
+//!
+//! Three files stay at the root because every family uses them and none owns them: the interface
+//! (`interface.rs`: [`Controller`], [`Measurement`], [`ReferenceSample`], [`QpSnapshot`], the
+//! targets), the error type (`error.rs`: [`ControlError`]) and the crate-private parameter checks
+//! and torque clamping (`common.rs`). The design — which crate owns what and the interfaces to
+//! keep stable — is described in docs/ARCHITECTURE.md.
 
 #![warn(missing_docs)]
 
-pub mod abs;
-pub mod aismc;
-pub mod asmc;
 mod common;
-pub mod computed_torque;
 mod error;
-pub mod himpc;
-pub mod hqp;
-pub mod ibs;
-pub mod impc;
 mod interface;
-pub mod osf;
-pub mod pd;
-pub mod riccati;
+mod joint;
+mod linalg;
+mod predictive;
 pub mod task;
-pub mod tde;
-pub mod tdeosf;
+
+pub use joint::{abs, aismc, asmc, computed_torque, ibs, pd, tde};
+pub use linalg::riccati;
+pub use predictive::{himpc, impc};
+pub use task::{hqp, osf, tdeosf};
 
 pub use error::{ControlError, ControlResult};
 pub use interface::{
