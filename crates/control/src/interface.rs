@@ -1,4 +1,4 @@
-//! The controller interface (DESIGN.md, "Interfaces to keep stable").
+//! The controller interface (docs/ARCHITECTURE.md, "Interfaces to keep stable").
 
 use crate::error::{ControlError, ControlResult};
 use nalgebra::DVector;

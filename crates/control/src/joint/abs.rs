@@ -32,9 +32,9 @@ use nalgebra::{DMatrix, DVector};
 use tdectl_model::regressor::body_regressor;
 use tdectl_model::{Data, Model};
 
-/// The nominal ("identified") model given to the model-based baselines (DESIGN.md, "The
-/// plants"): link masses and inertias × 0.85, rotor inertia × 0.8, viscous friction × 0.5, no
-/// Coulomb friction, no payload.
+/// The nominal ("identified") model given to the model-based baselines (docs/ARCHITECTURE.md,
+/// "The built-in robots"): link masses and inertias × 0.85, rotor inertia × 0.8, viscous
+/// friction × 0.5, no Coulomb friction, no payload.
 pub fn nominal_model(true_model: &Model) -> tdectl_model::Result<Model> {
     true_model.scaled(0.85, 0.8, 0.5, 0.0)
 }
@@ -48,7 +48,7 @@ pub struct AbsConfig {
     pub k2: Vec<f64>,
     /// Diagonal of the adaptation gain Γ, one entry per parameter (3n; ≥ 0, zero freezes that
     /// estimate). Project's choice: 0.5 (tuned only so far as to be stable on the planar3
-    /// sinusoid of DESIGN.md).
+    /// sinusoid of docs/ARCHITECTURE.md).
     pub gamma: Vec<f64>,
     /// θ̂(0), 3n entries (1 = the nominal model).
     pub theta0: Vec<f64>,
