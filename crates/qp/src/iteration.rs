@@ -1,0 +1,198 @@
+//! The dual active-set iteration: warm start from the previous working set, full and partial
+//! dual steps, adding the most violated constraint (a dependent one by the null direction) and
+//! keeping the best iterate for an iteration limit.
+
+use crate::{Solver, Status};
+
+impl Solver {
+    pub(crate) fn run(&mut self) -> Status {
+        let status = self.run_iterations();
+        if status == Status::IterationLimit {
+            self.last_viol = self.current_violation();
+            if self.best_viol < self.last_viol {
+                // Report the best iterate instead of the last.
+                self.v.copy_from(&self.best_v);
+                self.compute_mv();
+            }
+        }
+        status
+    }
+
+    pub(crate) fn run_iterations(&mut self) -> Status {
+        // Warm start from the previous working set with λ = 0: entries whose bound is now infinite
+        // (or whose row kind changed) leave; the factorization is rebuilt from the first change.
+        let mut first = if self.factor_valid { self.w.len() } else { 0 };
+        for i in 0..self.w.len() {
+            let (k, s) = (self.w[i], self.sgn[i]);
+            if !self.bound(k, s).is_finite() {
+                first = first.min(i);
+            }
+        }
+        for l in self.lam.iter_mut() {
+            *l = 0.0;
+        }
+        self.factor_valid = true;
+        // The primal iterate starts at the unconstrained minimum (λ = 0).
+        self.v.fill(0.0);
+        self.mv.fill(0.0);
+        self.best_v.fill(0.0);
+        self.best_viol = self.current_violation();
+        self.refactor_from(first);
+        let mtot = self.m_active();
+        loop {
+            if self.iterations >= self.settings.max_iterations {
+                return Status::IterationLimit;
+            }
+            self.iterations += 1;
+            let k = self.w.len();
+            for i in 0..k {
+                self.tmp[i] = -self.bound(self.w[i], self.sgn[i]);
+            }
+            self.ldl_solve(k);
+            // Blocking inequality, if λ* is not dual feasible.
+            let mut block = usize::MAX;
+            let mut alpha = f64::INFINITY;
+            for i in 0..k {
+                self.lam_star[i] = self.tmp[i];
+                if !self.is_eq[self.w[i]] && self.tmp[i] < -self.settings.dual_tolerance {
+                    let p = self.tmp[i] - self.lam[i];
+                    let a = if p < 0.0 { (self.lam[i] / -p).max(0.0) } else { 0.0 };
+                    if a < alpha {
+                        alpha = a;
+                        block = i;
+                    }
+                }
+            }
+            if block != usize::MAX {
+                let alpha = alpha.min(1.0);
+                for i in 0..k {
+                    self.lam[i] += alpha * (self.lam_star[i] - self.lam[i]);
+                }
+                self.remove(block);
+                continue;
+            }
+            // Full step: λ = λ*, v = −Σ λ s M_k.
+            self.v.fill(0.0);
+            for i in 0..k {
+                self.lam[i] =
+                    self.lam_star[i].max(if self.is_eq[self.w[i]] { f64::NEG_INFINITY } else { 0.0 });
+                let c = -self.lam[i] * self.sgn[i];
+                let (wk, n) = (self.w[i], self.n);
+                let s = self.start(wk);
+                self.v.rows_mut(s, n - s).axpy(c, &self.mt.column(wk).rows(s, n - s), 1.0);
+            }
+            self.compute_mv();
+            // Most violated constraint (relative to its scale); largest absolute violation.
+            let mut best = 0.0;
+            let mut add = usize::MAX;
+            let mut add_s = 0.0;
+            let mut viol: f64 = 0.0;
+            for j in 0..mtot {
+                let (up, down) = (self.mv[j] - self.hi[j], self.lo[j] - self.mv[j]);
+                viol = viol.max(up).max(down);
+                if self.in_w[j] {
+                    continue;
+                }
+                let tol = self.settings.primal_tolerance * self.scale[j];
+                if up > tol && up / self.scale[j] > best {
+                    best = up / self.scale[j];
+                    add = j;
+                    add_s = 1.0;
+                } else if down > tol && down / self.scale[j] > best {
+                    best = down / self.scale[j];
+                    add = j;
+                    add_s = -1.0;
+                }
+            }
+            if viol < self.best_viol {
+                self.best_viol = viol;
+                self.best_v.copy_from(&self.v);
+            }
+            if add == usize::MAX {
+                return Status::Solved;
+            }
+            if let Some(status) = self.add(add, add_s) {
+                return status;
+            }
+        }
+    }
+
+    /// Adds constraint j with sign s (λ_j = 0). Handles a dependent row by the null direction.
+    pub(crate) fn add(&mut self, j: usize, s: f64) -> Option<Status> {
+        let mut lam_j = 0.0;
+        loop {
+            let p = self.w.len();
+            let d = self.factor_row(p, j, s);
+            if !self.is_dependent(d, j) && p < self.kmax {
+                self.piv[p] = d;
+                self.w.push(j);
+                self.sgn.push(s);
+                self.lam.push(lam_j);
+                self.in_w[j] = true;
+                return None;
+            }
+            // Null direction: Δλ_W = −G⁻¹ S M_W (s M_j), Δλ_j = 1 keeps M_Wᵀ S λ + s λ_j M_j fixed.
+            for i in 0..p {
+                self.tmp[i] = -self.gram(self.w[i], self.sgn[i], j, s);
+            }
+            self.ldl_solve(p);
+            let mut block = usize::MAX;
+            let mut alpha = f64::INFINITY;
+            for i in 0..p {
+                self.dir[i] = self.tmp[i];
+                if !self.is_eq[self.w[i]] && self.tmp[i] < 0.0 {
+                    let a = (self.lam[i] / -self.tmp[i]).max(0.0);
+                    if a < alpha {
+                        alpha = a;
+                        block = i;
+                    }
+                }
+            }
+            if block == usize::MAX {
+                return Some(Status::Infeasible);
+            }
+            for i in 0..p {
+                self.lam[i] += alpha * self.dir[i];
+            }
+            lam_j += alpha;
+            self.remove(block);
+            self.iterations += 1;
+            if self.iterations >= self.settings.max_iterations {
+                return Some(Status::IterationLimit);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Settings;
+    use nalgebra::{DMatrix, DVector};
+
+    /// After `IterationLimit` the reported violation is the best seen, never above the last
+    /// iterate's (kept privately in `last_viol`).
+    #[test]
+    fn iteration_limit_reports_no_worse_than_the_last_iterate() {
+        // min ½‖x‖² − 10·1ᵀx s.t. many rows aᵢx ≤ 1, with growing iteration caps.
+        let n = 12;
+        let h = DMatrix::<f64>::identity(n, n);
+        let c = DMatrix::from_fn(40, n, |i, j| (((i * 7 + j * 13) % 11) as f64 - 3.0) / 5.0);
+        let (l, u) = (DVector::from_element(40, f64::NEG_INFINITY), DVector::from_element(40, 1.0));
+        let f = DVector::from_element(n, -10.0);
+        let b = DVector::zeros(0);
+        let mut strictly_better = 0;
+        for cap in 1..40 {
+            let settings = Settings { max_iterations: cap, ..Settings::default() };
+            let mut s = Solver::new(&h, &DMatrix::zeros(0, n), &c, settings).unwrap();
+            if s.solve(&f, &b, &l, &u) != Status::IterationLimit {
+                break;
+            }
+            assert!(s.violation() <= s.last_viol, "cap {cap}");
+            if s.violation() < s.last_viol {
+                strictly_better += 1;
+            }
+        }
+        assert!(strictly_better > 0);
+    }
+}
