@@ -38,7 +38,9 @@ pub fn build_reference(
                     return Err(ExperimentError::Scenario {
                         key: key.into(),
                         value: format!("{v:?}"),
-                        reason: format!("needs {n} entries (the docs/ARCHITECTURE.md default is for planar3)"),
+                        reason: format!(
+                            "needs {n} entries (the docs/ARCHITECTURE.md default is for planar3)"
+                        ),
                     });
                 }
             }

@@ -134,6 +134,19 @@ pub struct Summary {
     pub warnings: Vec<Warning>,
 }
 
+impl Summary {
+    /// The closed loop ran to the end (status `ok` or `limits_violated`), as opposed to having
+    /// diverged or failed.
+    pub fn ran_to_end(&self) -> bool {
+        self.status == "ok" || self.status == "limits_violated"
+    }
+
+    /// It diverged or failed.
+    pub fn stopped(&self) -> bool {
+        !self.ran_to_end()
+    }
+}
+
 /// The watchdog's periods.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct WatchdogStats {

@@ -113,7 +113,7 @@ fn chapter_3(out: &Path) -> Result<Vec<Summary>, CliError> {
         })
         .collect();
     let runs = results.into_iter().collect::<Result<Vec<_>, _>>()?;
-    if let Some(s) = runs.iter().find(|s| s.status != "ok") {
+    if let Some(s) = runs.iter().find(|s| s.stopped()) {
         return Err(CliError { code: 1, message: format!("{}: {}", s.scenario, s.status) });
     }
     Ok(runs)
@@ -183,7 +183,7 @@ fn table_2_1(out: &Path) -> Result<[[[f64; 4]; 4]; 3], CliError> {
     let mut table = [[[0.0; 4]; 4]; 3];
     for (&(c, p), r) in jobs.iter().zip(results) {
         let s = r?;
-        if s.status != "ok" {
+        if s.stopped() {
             return Err(CliError { code: 1, message: format!("{}: {}", s.scenario, s.status) });
         }
         for (joint, rms) in table.iter_mut().zip(&s.rms) {

@@ -114,7 +114,7 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
                         });
                         let outcome = if !s.torque_finite || s.max_torque_ratio > 1.0 + 1e-9 {
                             "UNSAFE"
-                        } else if s.status == "diverged" || s.status.starts_with("failed") {
+                        } else if s.stopped() {
                             "stopped safely"
                         } else if ratio <= 2.0 {
                             "recovered"

@@ -1,4 +1,4 @@
-//! `tdectl reproduce`: every experiment of the dissertation (DESIGN.md's table) from the scenario
+//! `tdectl reproduce`: every experiment of the dissertation (the experiment table of docs/ARCHITECTURE.md) from the scenario
 //! files, in parallel, into one report — `index.html`, `index.md`, `results.json`, figures and
 //! the runs' directories. Every number in the report comes from this invocation's runs; the
 //! dissertation's numbers come from `data/dissertation.toml` (quoted with their table or figure).
@@ -320,6 +320,41 @@ fn failed_row(cells: Vec<String>, why: String) -> Row {
     Row { cells, verdict: Verdict::Failed, reason: why }
 }
 
+/// The health of an experiment's runs: every run whose status is not ok or that has warnings
+/// (docs/scenarios.md, `[health]`), so that a number in the tables above is never read without
+/// knowing that its run misbehaved.
+fn health_table(jobs: &[Job], done: &HashMap<String, Done>) -> Table {
+    let mut rows = Vec::new();
+    let mut healthy = 0;
+    for j in jobs {
+        let Some(s) = done.get(&j.name).and_then(|d| d.summary.as_ref()) else { continue };
+        if s.status == "ok" && s.warnings.is_empty() {
+            healthy += 1;
+            continue;
+        }
+        let mut status = s.status.clone();
+        if let Some(d) = s.status_detail.as_ref().filter(|_| s.status == "limits_violated") {
+            status = format!("{status}: {d}");
+        }
+        let warnings: Vec<String> = s.warnings.iter().map(|w| format!("{}: {}", w.code, w.message)).collect();
+        rows.push(Row {
+            cells: vec![j.name.clone(), status, warnings.join("; ")],
+            verdict: Verdict::Data,
+            reason: String::new(),
+        });
+    }
+    rows.push(Row {
+        cells: vec![format!("{healthy} other run(s)"), "ok".into(), "none".into()],
+        verdict: Verdict::Data,
+        reason: String::new(),
+    });
+    Table {
+        caption: "Health of this experiment's runs: status other than ok, and warnings (thresholds in docs/scenarios.md, [health]).".into(),
+        header: vec!["run".into(), "status".into(), "warnings".into()],
+        rows,
+    }
+}
+
 fn evaluate(id: &str, c: &Ctx) -> Section {
     let mut sec = section(id);
     let d = c.data;
@@ -523,7 +558,8 @@ fn evaluate(id: &str, c: &Ctx) -> Section {
             ] {
                 match c.get(n) {
                     Ok(s) => {
-                        let ok = (s.status == "ok") == expect_ok;
+                        // Stable: the run ends ok; unstable: it diverges or fails.
+                        let ok = if expect_ok { s.status == "ok" } else { s.stopped() };
                         t.rows.push(Row {
                             cells: vec![
                                 bar.into(),
@@ -705,11 +741,18 @@ fn evaluate(id: &str, c: &Ctx) -> Section {
                             reason: if ok { String::new() } else { d.reason("ch3-limits") },
                         });
                     }
-                    if s.status != "ok" {
+                    if s.stopped() {
                         t.rows.push(failed_row(
                             vec!["status".into(), s.status.clone()],
                             s.status_detail.clone().unwrap_or_default(),
                         ));
+                    } else if s.status != "ok" {
+                        // Ran to the end beyond its limits: measured, and said.
+                        t.rows.push(Row {
+                            cells: vec!["status".into(), s.status.clone()],
+                            verdict: Verdict::Data,
+                            reason: s.status_detail.clone().unwrap_or_default(),
+                        });
                     }
                 }
                 Err(e) => t.rows.push(failed_row(vec![name.clone()], e)),
@@ -961,7 +1004,8 @@ fn evaluate(id: &str, c: &Ctx) -> Section {
                 let n = format!("ch4-{rt}-{cn}");
                 match c.get(&n) {
                     Ok(s) => {
-                        let ok = (s.status == "ok") == expect_ok;
+                        // Runs: ends ok (within its limits); fails: diverges or fails.
+                        let ok = if expect_ok { s.status == "ok" } else { s.stopped() };
                         t.rows.push(Row {
                             cells: vec![
                                 format!("{} {}", rt.to_uppercase(), cn.to_uppercase()),
@@ -1077,7 +1121,7 @@ fn evaluate(id: &str, c: &Ctx) -> Section {
                     Ok(s) => {
                         let l1 = s.rms.iter().take(3).fold(0.0f64, |m, x| m.max(*x));
                         let (verdict, reason) = match rule {
-                            0 if s.status != "ok" => (Verdict::Agrees, String::new()),
+                            0 if s.stopped() => (Verdict::Agrees, String::new()),
                             1 if s.status == "ok" && l1 < 1e-3 => (Verdict::Agrees, String::new()),
                             2 => (Verdict::Data, "not in the dissertation".into()),
                             _ => (Verdict::Differs, d.reason("ch4-iiwa")),
@@ -1354,7 +1398,10 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     let done = batch::run(&jobs, loaded, &out.join("runs"), args.jobs, true, true)?;
     let img = out.join("img");
     let ctx = Ctx { done: &done, data: &data, img: &img, quick: args.quick };
-    let sections: Vec<Section> = ids.iter().map(|id| evaluate(id, &ctx)).collect();
+    let mut sections: Vec<Section> = ids.iter().map(|id| evaluate(id, &ctx)).collect();
+    for (sec, id) in sections.iter_mut().zip(&ids) {
+        sec.tables.push(health_table(&jobs_for(id, &overrides), &done));
+    }
     let count = |v: Verdict| {
         sections.iter().flat_map(|s| &s.tables).flat_map(|t| &t.rows).filter(|r| r.verdict == v).count()
     };

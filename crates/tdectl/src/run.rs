@@ -20,6 +20,9 @@ pub struct Args {
     /// Print the summary as JSON instead of text.
     #[arg(long)]
     json: bool,
+    /// Exit with code 1 when the run has any warning (not only when its status is not ok).
+    #[arg(long)]
+    strict: bool,
     /// Skip the PNG plots.
     #[arg(long)]
     no_plots: bool,
@@ -40,16 +43,29 @@ pub fn to_cli(e: ExperimentError) -> CliError {
     }
 }
 
+/// Whether a run counts as ok for the exit code: status ok, and with `strict` no warning.
+pub fn healthy(summary: &Summary, strict: bool) -> bool {
+    summary.status == "ok" && (!strict || summary.warnings.is_empty())
+}
+
 /// Text lines of a summary.
 pub fn describe(summary: &Summary, out: &Path) -> String {
+    let warned = match summary.warnings.len() {
+        0 => String::new(),
+        1 => ", 1 warning".into(),
+        k => format!(", {k} warnings"),
+    };
     let mut s = format!(
-        "{}: {} on {} — status {}{}\n",
+        "{}: {} on {} — status {}{}{warned}\n",
         summary.scenario,
         summary.controller,
         summary.robot,
         summary.status,
         summary.status_detail.as_ref().map_or(String::new(), |d| format!(" ({d})"))
     );
+    for w in &summary.warnings {
+        s += &format!("  warning {} ({}): {}\n", w.code, w.subject, w.message);
+    }
     s += &format!("  simulated {:.3} s in {:.3} s wall\n", summary.simulated_time, summary.wall_time_s);
     s += "  coordinate        RMS error       max |error|   (measured; SI units)\n";
     for (i, c) in summary.coordinates.iter().enumerate() {
@@ -108,5 +124,5 @@ pub fn run(args: &Args) -> Result<Outcome, CliError> {
     } else {
         out!("{}", describe(&summary, &out));
     }
-    Ok(Outcome::all([summary.status == "ok"]))
+    Ok(Outcome::all([healthy(&summary, args.strict)]))
 }

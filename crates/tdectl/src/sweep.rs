@@ -34,6 +34,9 @@ pub struct Args {
     /// Print the table as JSON.
     #[arg(long)]
     json: bool,
+    /// Exit with code 1 when any run has a warning (not only when a status is not ok).
+    #[arg(long)]
+    strict: bool,
     /// Skip the PNG plots of each run.
     #[arg(long)]
     no_plots: bool,
@@ -113,7 +116,9 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
                 match r {
                     Ok(s) => json!({
                         "scenario": s.scenario, "overrides": combo, "dir": dir, "controller": s.controller,
-                        "status": s.status, "coordinates": s.coordinates, "rms": s.rms, "max_abs": s.max_abs,
+                        "status": s.status, "status_detail": s.status_detail, "warnings": s.warnings,
+                        "healthy": crate::run::healthy(&s, args.strict),
+                        "coordinates": s.coordinates, "rms": s.rms, "max_abs": s.max_abs,
                         "cost": s.cost, "violations": s.violations, "step_time_us": s.step_time_us,
                     }),
                     Err(e) => json!({ "scenario": loaded.name, "overrides": combo, "dir": dir, "status": format!("failed: {e}") }),
@@ -134,7 +139,7 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
             }
             acc
         });
-    let mut csv = String::from("scenario,overrides,controller,status,joint_cost");
+    let mut csv = String::from("scenario,overrides,controller,status,warnings,joint_cost");
     for c in &coords {
         csv += &format!(",rms_{c}");
     }
@@ -142,12 +147,15 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     for r in &results {
         let field = |v: &serde_json::Value| v.as_str().unwrap_or("").replace([',', '\n'], ";");
         let overrides: Vec<String> = r["overrides"].as_array().into_iter().flatten().map(field).collect();
+        let warnings: Vec<String> =
+            r["warnings"].as_array().into_iter().flatten().map(|w| field(&w["code"])).collect();
         csv += &format!(
-            "{},{},{},{},{}",
+            "{},{},{},{},{},{}",
             field(&r["scenario"]),
             overrides.join(" "),
             field(&r["controller"]),
             field(&r["status"]),
+            warnings.join(" "),
             r["cost"]["joint"].as_f64().map_or(String::new(), |v| v.to_string())
         );
         let names: Vec<&str> =
@@ -177,5 +185,5 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
         out!("{csv}");
         errln!("wrote {} and sweep.json", args.out.join("sweep.csv").display());
     }
-    Ok(crate::Outcome::all(results.iter().map(|r| r["status"] == "ok")))
+    Ok(crate::Outcome::all(results.iter().map(|r| r["healthy"] == true)))
 }

@@ -125,7 +125,7 @@ pub fn evaluate(done: &HashMap<String, Done>) -> Vec<Property> {
     push("Robust", &|c| {
         let (s, _) = get(format!("ch4-rt1-{c}"))?;
         let worst = level1_rms(s).iter().fold(0.0f64, |m, r| m.max(*r));
-        Some((s.status == "ok" && worst < 1e-3, format!("RT1 level-1 RMS {worst:.2e} m")))
+        Some((s.ran_to_end() && worst < 1e-3, format!("RT1 level-1 RMS {worst:.2e} m")))
     });
     push("Dynamic consistency", &|c| {
         let (a, _) = get(format!("ch4-rt1-{c}"))?;
@@ -133,14 +133,14 @@ pub fn evaluate(done: &HashMap<String, Done>) -> Vec<Property> {
         let (ra, rb) = (level1_rms(a), level1_rms(b));
         let ratio = rb.iter().zip(&ra).map(|(x, y)| x / y.max(1e-12)).fold(0.0f64, f64::max);
         let why =
-            if b.status == "ok" { format!("RT2/RT1 level-1 RMS ×{ratio:.2}") } else { "RT2 failed".into() };
-        Some((b.status == "ok" && ratio <= 2.0, why))
+            if b.ran_to_end() { format!("RT2/RT1 level-1 RMS ×{ratio:.2}") } else { "RT2 failed".into() };
+        Some((b.ran_to_end() && ratio <= 2.0, why))
     });
     push("Singularity-free", &|c| {
         let mut failed = Vec::new();
         for rt in ["rt2", "rt3", "rt4"] {
             let (s, _) = get(format!("ch4-{rt}-{c}"))?;
-            if s.status != "ok" {
+            if s.stopped() {
                 failed.push(rt.to_uppercase());
             }
         }
@@ -160,7 +160,7 @@ pub fn evaluate(done: &HashMap<String, Done>) -> Vec<Property> {
     push("State constraints", &|c| {
         let (s, _) = get(format!("ch4-rt2-vlim-{c}"))?;
         let e = s.violations.velocity.max_excess;
-        let failed = if s.status == "ok" { "" } else { " (run failed)" };
+        let failed = if s.ran_to_end() { "" } else { " (run failed)" };
         Some((e <= 0.1 * VLIM, format!("|q̇| ≤ 60°/s on RT2: excess {e:.3} rad/s{failed}")))
     });
     props

@@ -531,3 +531,62 @@ fn an_interrupted_run_leaves_the_previous_output_whole_and_no_temporary() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(temporaries(&dir).is_empty(), "left behind: {:?}", temporaries(&dir));
 }
+
+#[test]
+fn ok_means_healthy_warnings_are_printed_and_strict_fails_on_them() {
+    let dir = scratch("health");
+    let tdc = root().join("scenarios/ch3/s1-tdc.toml");
+    let tdc = tdc.to_str().unwrap();
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let mut args =
+            vec!["run", tdc, "--out", out.to_str().unwrap(), "--no-plots", "--set", "duration=1.0"];
+        args.extend(extra);
+        tdectl(&args)
+    };
+    // The dissertation's TDC: ok, no warning, exit 0 even with --strict.
+    let o = run("ok", &["--strict"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("status ok\n"), "{text}");
+    // A TDE-unstable ḡ: the velocity far beyond its limit is limits_violated, exit 1.
+    let o = run("unstable", &["--set", "controller.g_bar=0.05"]);
+    assert_eq!(o.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("status limits_violated (joint 2 velocity"), "{text}");
+    assert!(text.contains("warning tde_unstable") && text.contains("warning torque_chatter"), "{text}");
+    // A tightened threshold gives a warning: "ok, 1 warning", exit 0; with --strict exit 1.
+    let tight = ["--set", "health.torque_chatter=0.01"];
+    let o = run("tight", &tight);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("status ok, ") && text.contains("warning torque_chatter"), "{text}");
+    let mut strict = tight.to_vec();
+    strict.push("--strict");
+    assert_eq!(run("tight", &strict).status.code(), Some(1));
+    // The sweep: the warnings column, and --strict.
+    let sw = dir.join("sweep");
+    let args = |strict: bool| {
+        let mut a = vec![
+            "sweep",
+            tdc,
+            "--out",
+            sw.to_str().unwrap(),
+            "--no-plots",
+            "--set",
+            "duration=1.0",
+            "--vary",
+            "health.torque_chatter=0.01,0.2",
+        ];
+        if strict {
+            a.push("--strict");
+        }
+        a
+    };
+    let o = tdectl(&args(false));
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(sw.join("sweep.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().contains(",warnings,"), "{csv}");
+    assert!(csv.contains("torque_chatter"), "{csv}");
+    assert_eq!(tdectl(&args(true)).status.code(), Some(1));
+}
