@@ -6,7 +6,7 @@ use crate::{InputError, Solver};
 use nalgebra::DMatrix;
 
 /// a·b with four accumulators (no bounds checks in the loop).
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+fn dot(a: &[f64], b: &[f64]) -> f64 {
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
     let (ra, rb) = (ca.remainder(), cb.remainder());
     let mut acc = [0.0; 4];

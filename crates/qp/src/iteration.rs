@@ -5,6 +5,8 @@
 use crate::{Solver, Status};
 
 impl Solver {
+    /// Runs the iteration; after an iteration limit, reports the best iterate of the solve
+    /// instead of the last one.
     pub(crate) fn run(&mut self) -> Status {
         let status = self.run_iterations();
         if status == Status::IterationLimit {
@@ -18,9 +20,34 @@ impl Solver {
         status
     }
 
+    /// The iteration: warm start, then per iteration a dual step on the working set — partial
+    /// (a blocking inequality leaves W) or full (the primal iterate moves) — and after a full step
+    /// the most violated constraint joins W, until none is violated or the cap is reached.
     pub(crate) fn run_iterations(&mut self) -> Status {
-        // Warm start from the previous working set with λ = 0: entries whose bound is now infinite
-        // (or whose row kind changed) leave; the factorization is rebuilt from the first change.
+        self.warm_start();
+        let mtot = self.m_active();
+        loop {
+            if self.iterations >= self.settings.max_iterations {
+                return Status::IterationLimit;
+            }
+            self.iterations += 1;
+            let k = self.w.len();
+            if self.partial_step(k) {
+                continue;
+            }
+            self.full_step(k);
+            let Some((add, add_s)) = self.most_violated(mtot) else {
+                return Status::Solved;
+            };
+            if let Some(status) = self.add(add, add_s) {
+                return status;
+            }
+        }
+    }
+
+    /// Warm start from the previous working set with λ = 0: entries whose bound is now infinite
+    /// (or whose row kind changed) leave; the factorization is rebuilt from the first change.
+    fn warm_start(&mut self) {
         let mut first = if self.factor_valid { self.w.len() } else { 0 };
         for i in 0..self.w.len() {
             let (k, s) = (self.w[i], self.sgn[i]);
@@ -38,83 +65,87 @@ impl Solver {
         self.best_v.fill(0.0);
         self.best_viol = self.current_violation();
         self.refactor_from(first);
-        let mtot = self.m_active();
-        loop {
-            if self.iterations >= self.settings.max_iterations {
-                return Status::IterationLimit;
-            }
-            self.iterations += 1;
-            let k = self.w.len();
-            for i in 0..k {
-                self.tmp[i] = -self.bound(self.w[i], self.sgn[i]);
-            }
-            self.ldl_solve(k);
-            // Blocking inequality, if λ* is not dual feasible.
-            let mut block = usize::MAX;
-            let mut alpha = f64::INFINITY;
-            for i in 0..k {
-                self.lam_star[i] = self.tmp[i];
-                if !self.is_eq[self.w[i]] && self.tmp[i] < -self.settings.dual_tolerance {
-                    let p = self.tmp[i] - self.lam[i];
-                    let a = if p < 0.0 { (self.lam[i] / -p).max(0.0) } else { 0.0 };
-                    if a < alpha {
-                        alpha = a;
-                        block = i;
-                    }
+    }
+
+    /// Solves for λ* on the k working entries (into `lam_star`). If λ* is not dual feasible, moves
+    /// λ towards it until the blocking inequality's multiplier reaches zero, removes that entry
+    /// and returns true; otherwise returns false and leaves λ unchanged.
+    fn partial_step(&mut self, k: usize) -> bool {
+        for i in 0..k {
+            self.tmp[i] = -self.bound(self.w[i], self.sgn[i]);
+        }
+        self.ldl_solve(k);
+        // Blocking inequality, if λ* is not dual feasible.
+        let mut block = usize::MAX;
+        let mut alpha = f64::INFINITY;
+        for i in 0..k {
+            self.lam_star[i] = self.tmp[i];
+            if !self.is_eq[self.w[i]] && self.tmp[i] < -self.settings.dual_tolerance {
+                let p = self.tmp[i] - self.lam[i];
+                let a = if p < 0.0 { (self.lam[i] / -p).max(0.0) } else { 0.0 };
+                if a < alpha {
+                    alpha = a;
+                    block = i;
                 }
-            }
-            if block != usize::MAX {
-                let alpha = alpha.min(1.0);
-                for i in 0..k {
-                    self.lam[i] += alpha * (self.lam_star[i] - self.lam[i]);
-                }
-                self.remove(block);
-                continue;
-            }
-            // Full step: λ = λ*, v = −Σ λ s M_k.
-            self.v.fill(0.0);
-            for i in 0..k {
-                self.lam[i] =
-                    self.lam_star[i].max(if self.is_eq[self.w[i]] { f64::NEG_INFINITY } else { 0.0 });
-                let c = -self.lam[i] * self.sgn[i];
-                let (wk, n) = (self.w[i], self.n);
-                let s = self.start(wk);
-                self.v.rows_mut(s, n - s).axpy(c, &self.mt.column(wk).rows(s, n - s), 1.0);
-            }
-            self.compute_mv();
-            // Most violated constraint (relative to its scale); largest absolute violation.
-            let mut best = 0.0;
-            let mut add = usize::MAX;
-            let mut add_s = 0.0;
-            let mut viol: f64 = 0.0;
-            for j in 0..mtot {
-                let (up, down) = (self.mv[j] - self.hi[j], self.lo[j] - self.mv[j]);
-                viol = viol.max(up).max(down);
-                if self.in_w[j] {
-                    continue;
-                }
-                let tol = self.settings.primal_tolerance * self.scale[j];
-                if up > tol && up / self.scale[j] > best {
-                    best = up / self.scale[j];
-                    add = j;
-                    add_s = 1.0;
-                } else if down > tol && down / self.scale[j] > best {
-                    best = down / self.scale[j];
-                    add = j;
-                    add_s = -1.0;
-                }
-            }
-            if viol < self.best_viol {
-                self.best_viol = viol;
-                self.best_v.copy_from(&self.v);
-            }
-            if add == usize::MAX {
-                return Status::Solved;
-            }
-            if let Some(status) = self.add(add, add_s) {
-                return status;
             }
         }
+        if block != usize::MAX {
+            let alpha = alpha.min(1.0);
+            for i in 0..k {
+                self.lam[i] += alpha * (self.lam_star[i] - self.lam[i]);
+            }
+            self.remove(block);
+            return true;
+        }
+        false
+    }
+
+    /// Full step: λ = λ*, v = −Σ λ s M_k, and `mv` = Mv.
+    fn full_step(&mut self, k: usize) {
+        self.v.fill(0.0);
+        for i in 0..k {
+            self.lam[i] = self.lam_star[i].max(if self.is_eq[self.w[i]] { f64::NEG_INFINITY } else { 0.0 });
+            let c = -self.lam[i] * self.sgn[i];
+            let (wk, n) = (self.w[i], self.n);
+            let s = self.start(wk);
+            self.v.rows_mut(s, n - s).axpy(c, &self.mt.column(wk).rows(s, n - s), 1.0);
+        }
+        self.compute_mv();
+    }
+
+    /// The most violated constraint outside W (relative to its scale) with its side (+1 upper,
+    /// −1 lower), or `None` when every checked constraint holds to the tolerance. Also keeps the
+    /// iterate as the best one if its largest absolute violation is the smallest so far.
+    fn most_violated(&mut self, mtot: usize) -> Option<(usize, f64)> {
+        let mut best = 0.0;
+        let mut add = usize::MAX;
+        let mut add_s = 0.0;
+        let mut viol: f64 = 0.0;
+        for j in 0..mtot {
+            let (up, down) = (self.mv[j] - self.hi[j], self.lo[j] - self.mv[j]);
+            viol = viol.max(up).max(down);
+            if self.in_w[j] {
+                continue;
+            }
+            let tol = self.settings.primal_tolerance * self.scale[j];
+            if up > tol && up / self.scale[j] > best {
+                best = up / self.scale[j];
+                add = j;
+                add_s = 1.0;
+            } else if down > tol && down / self.scale[j] > best {
+                best = down / self.scale[j];
+                add = j;
+                add_s = -1.0;
+            }
+        }
+        if viol < self.best_viol {
+            self.best_viol = viol;
+            self.best_v.copy_from(&self.v);
+        }
+        if add == usize::MAX {
+            return None;
+        }
+        Some((add, add_s))
     }
 
     /// Adds constraint j with sign s (λ_j = 0). Handles a dependent row by the null direction.

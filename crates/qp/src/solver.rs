@@ -338,6 +338,8 @@ impl Solver {
         Ok(())
     }
 
+    /// x from the final v, the multipliers and the active set from the working set, and the
+    /// violation of x.
     pub(crate) fn finish(&mut self, status: Status) -> Status {
         // x = L⁻ᵀ(v − w0).
         let (n, mg) = (self.n, self.me + self.mc);
