@@ -846,7 +846,7 @@ fn evaluate(id: &str, c: &Ctx) -> Section {
                         let ok = if ms == 20 {
                             prev.is_some_and(|p| s.rms[0] > 2.0 * p)
                         } else {
-                            s.status == "ok" && grows
+                            s.ran_to_end() && grows
                         };
                         t.rows.push(Row {
                             cells: [format!("{ms} ms"), s.status.clone()]
@@ -854,7 +854,7 @@ fn evaluate(id: &str, c: &Ctx) -> Section {
                                 .chain(s.rms.iter().map(|x| format!("{:.2}", d2(*x))))
                                 .collect(),
                             verdict: if ok { Verdict::Agrees } else { Verdict::Differs },
-                            reason: if ms == 20 && s.status == "ok" {
+                            reason: if ms == 20 && s.ran_to_end() {
                                 d.reason("ch3-ts")
                             } else {
                                 String::new()
@@ -1004,8 +1004,9 @@ fn evaluate(id: &str, c: &Ctx) -> Section {
                 let n = format!("ch4-{rt}-{cn}");
                 match c.get(&n) {
                     Ok(s) => {
-                        // Runs: ends ok (within its limits); fails: diverges or fails.
-                        let ok = if expect_ok { s.status == "ok" } else { s.stopped() };
+                        // Runs: runs to the end (the dissertation's claim; an excess of the
+                        // limits is in its own column and said below); fails: diverges or fails.
+                        let ok = if expect_ok { s.ran_to_end() } else { s.stopped() };
                         t.rows.push(Row {
                             cells: vec![
                                 format!("{} {}", rt.to_uppercase(), cn.to_uppercase()),
@@ -1023,7 +1024,14 @@ fn evaluate(id: &str, c: &Ctx) -> Section {
                                 },
                             ],
                             verdict: if ok { Verdict::Agrees } else { Verdict::Differs },
-                            reason: if ok { String::new() } else { d.reason("ch4-s2") },
+                            reason: match (ok, s.status.as_str()) {
+                                (_, "limits_violated") => format!(
+                                    "ran to the end, beyond the health tolerance of its limits: {}",
+                                    s.status_detail.clone().unwrap_or_default()
+                                ),
+                                (true, _) => String::new(),
+                                _ => d.reason("ch4-s2"),
+                            },
                         });
                     }
                     Err(er) => t.rows.push(failed_row(vec![n], er)),
