@@ -1,9 +1,9 @@
 //! Controller timing: run a scenario's closed loop (nothing written) and report the time of
 //! `Controller::step` per step and, for controllers that solve QPs, the iterations per step.
 
+use crate::build::{build, Parts};
 use crate::error::{ExperimentError, ExperimentResult};
 use crate::metrics::StepTimes;
-use crate::runner::{prepare, Prepared};
 use crate::scenario::LoadedScenario;
 use serde::Serialize;
 use std::time::Instant;
@@ -133,7 +133,7 @@ pub fn bench_scenario(loaded: &LoadedScenario, repeats: usize) -> ExperimentResu
 
     for r in 0..repeats {
         // Everything built afresh: the first repeat surfaces every input error.
-        let Prepared { model, mut cl, controller_name, diag_names, .. } = prepare(loaded)?;
+        let Parts { model, mut cl, controller_name, diag_names, .. } = build(loaded)?;
         let iter_col = diag_names.iter().position(|n| n == "qp_iterations");
         if r == 0 {
             has_iterations = iter_col.is_some();

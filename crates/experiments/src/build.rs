@@ -1,12 +1,24 @@
-//! From scenario specs to the simulator's references and the initial configuration.
+//! From a scenario to its parts: the robot model, the plant, sensors, reference, limits,
+//! faults, watchdog and controller (`controllers`), all checked before anything runs. The
+//! runner only runs the loop and writes the outputs.
 
+use crate::controllers::{task_hierarchy, BuildContext, Limits};
 use crate::error::{ExperimentError, ExperimentResult};
-use crate::scenario::{LoadedScenario, ReferenceSpec, Scenario};
+use crate::record::{task_infos, TaskInfo};
+use crate::scenario::{DisturbanceSpec, FaultSpec, FrictionSpec, LoadedScenario, ReferenceSpec, Scenario};
 use std::path::{Path, PathBuf};
-use tdectl_model::Model;
+use tdectl_control::task::Tasks;
+use tdectl_control::ReferenceSample;
+use tdectl_model::spatial::Vec3;
+use tdectl_model::{robots, Data, Model, Payload};
 use tdectl_sim::reference::{
     check_joint_limits, CartesianWaypoints, CsvTrajectory, JointSinusoid, JointWaypoints, PlanarCircleParams,
     Reference, Rt1, Rt2, Rt3, Rt4, Rt4Params, SetPoint, WaypointProfile,
+};
+use tdectl_sim::{
+    ClosedLoop, Differentiation, Disturbance, DisturbanceKind, Disturbances, Fault, FaultKind, Friction,
+    LoopSettings, MeasuredField, PayloadAction, PayloadEvent, Plant, PlantSettings, SafeAction,
+    SensorSettings, Sensors, Watchdog,
 };
 
 fn robot_must_be(model: &Model, kind: &str, robot: &str, dof: usize) -> ExperimentResult<()> {
@@ -170,4 +182,357 @@ pub fn input_files(loaded: &LoadedScenario) -> Vec<PathBuf> {
         files.push(resolve(path));
     }
     files
+}
+
+fn load_model(s: &Scenario, base: &Path) -> ExperimentResult<Model> {
+    let mut model = if robots::urdf(&s.robot).is_some() {
+        robots::load(&s.robot)?
+    } else {
+        let p = Path::new(&s.robot);
+        let path = if p.is_absolute() { p.to_path_buf() } else { base.join(p) };
+        if !path.exists() {
+            return Err(ExperimentError::Scenario {
+                key: "robot".into(),
+                value: s.robot.clone(),
+                reason: format!(
+                    "not a built-in robot ({}) and no file {}",
+                    robots::BUILTIN.join(", "),
+                    path.display()
+                ),
+            });
+        }
+        Model::from_urdf_file(&path)?
+    };
+    if let Some(g) = s.plant.gravity {
+        model.set_gravity(Vec3::from(g))?;
+    }
+    Ok(model)
+}
+
+fn friction(s: &Scenario, model: &Model) -> ExperimentResult<Friction> {
+    let n = model.nv();
+    let urdf = Friction::from_model(model);
+    Ok(match &s.plant.friction {
+        FrictionSpec::Named(name) if name == "urdf" => urdf,
+        FrictionSpec::Named(name) if name == "none" => Friction::none(n),
+        FrictionSpec::Named(name) => {
+            return Err(ExperimentError::Scenario {
+                key: "plant.friction".into(),
+                value: format!("\"{name}\""),
+                reason: "expected \"urdf\", \"none\" or a table".into(),
+            })
+        }
+        FrictionSpec::Table(t) => Friction {
+            viscous: t.viscous.clone().unwrap_or(urdf.viscous),
+            coulomb: t.coulomb.clone().unwrap_or(urdf.coulomb),
+            coulomb_velocity: t.coulomb_velocity.unwrap_or(urdf.coulomb_velocity),
+            stribeck: t.stribeck.clone().unwrap_or(urdf.stribeck),
+            stribeck_velocity: t.stribeck_velocity.unwrap_or(urdf.stribeck_velocity),
+        },
+    })
+}
+
+fn sensors(s: &Scenario, n: usize) -> ExperimentResult<Sensors> {
+    let differentiation = match s.sensors.differentiation.as_str() {
+        "backward_difference" => Differentiation::BackwardDifference,
+        "low_pass" => Differentiation::LowPass {
+            cutoff_hz: s.sensors.cutoff_hz.ok_or_else(|| ExperimentError::Scenario {
+                key: "sensors.cutoff_hz".into(),
+                value: "(missing)".into(),
+                reason: "required with differentiation = \"low_pass\"".into(),
+            })?,
+        },
+        other => {
+            return Err(ExperimentError::Scenario {
+                key: "sensors.differentiation".into(),
+                value: format!("\"{other}\""),
+                reason: "expected \"backward_difference\" or \"low_pass\"".into(),
+            })
+        }
+    };
+    let settings = SensorSettings {
+        quantization: s.sensors.quantization.expand("sensors.quantization", n)?,
+        noise_std: s.sensors.noise_std.expand("sensors.noise_std", n)?,
+        seed: s.seed,
+        differentiation,
+    };
+    Ok(Sensors::new(settings, n)?)
+}
+
+fn disturbances(s: &Scenario, n: usize) -> ExperimentResult<Disturbances> {
+    let list = s
+        .plant
+        .disturbance
+        .iter()
+        .enumerate()
+        .map(|(i, d)| match *d {
+            DisturbanceSpec::Step { joint, start, magnitude } => {
+                Disturbance { joint, kind: DisturbanceKind::Step { start, magnitude } }
+            }
+            DisturbanceSpec::Impulse { joint, start, magnitude, width } => {
+                Disturbance { joint, kind: DisturbanceKind::Impulse { start, magnitude, width } }
+            }
+            DisturbanceSpec::Sinusoid { joint, start, amplitude, frequency_hz, phase } => Disturbance {
+                joint,
+                kind: DisturbanceKind::Sinusoid { start, amplitude, frequency_hz, phase },
+            },
+            DisturbanceSpec::Noise { joint, start, std, bandwidth_hz } => Disturbance {
+                joint,
+                // Each noise source its own stream, all from the scenario seed.
+                kind: DisturbanceKind::BandLimitedNoise {
+                    start,
+                    std,
+                    bandwidth_hz,
+                    seed: s.seed ^ (0x9e37 + i as u64),
+                },
+            },
+        })
+        .collect();
+    Ok(Disturbances::new(list, n)?)
+}
+
+fn payload_events(s: &Scenario, model: &Model) -> ExperimentResult<Vec<PayloadEvent>> {
+    let mut events = Vec::new();
+    for (i, p) in s.plant.payload.iter().enumerate() {
+        let frame = model.frame_id(&p.frame).map_err(|e| ExperimentError::Scenario {
+            key: format!("plant.payload[{i}].frame"),
+            value: format!("\"{}\"", p.frame),
+            reason: e.to_string(),
+        })?;
+        let com = Vec3::from(p.com.unwrap_or([0.0; 3]));
+        let inertia = p.inertia.map_or_else(nalgebra::Matrix3::zeros, |r| {
+            nalgebra::Matrix3::new(
+                r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+            )
+        });
+        let payload = Payload::new(p.mass, com, inertia).map_err(|e| ExperimentError::Scenario {
+            key: format!("plant.payload[{i}]"),
+            value: format!("mass {}", p.mass),
+            reason: e.to_string(),
+        })?;
+        let attach = events.len();
+        events.push(PayloadEvent { time: p.time, action: PayloadAction::Attach { frame, payload } });
+        if let Some(t) = p.drop_at {
+            if t.is_nan() || t < p.time {
+                return Err(ExperimentError::Scenario {
+                    key: format!("plant.payload[{i}].drop_at"),
+                    value: format!("{t}"),
+                    reason: format!("before the attach time {}", p.time),
+                });
+            }
+            events.push(PayloadEvent { time: t, action: PayloadAction::Drop { event: attach } });
+        }
+    }
+    Ok(events)
+}
+
+/// The scenario's faults for the closed loop.
+fn faults(s: &Scenario) -> ExperimentResult<Vec<Fault>> {
+    let one = s.sample_time;
+    let field = |f: &str, i: usize| match f {
+        "q" => Ok(MeasuredField::Q),
+        "v" => Ok(MeasuredField::V),
+        "a" => Ok(MeasuredField::A),
+        "tau_prev" => Ok(MeasuredField::TauPrev),
+        other => Err(ExperimentError::Scenario {
+            key: format!("faults[{i}].field"),
+            value: format!("\"{other}\""),
+            reason: "expected \"q\", \"v\", \"a\" or \"tau_prev\"".into(),
+        }),
+    };
+    s.faults
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            Ok(match f {
+                FaultSpec::Nan { field: fl, joint, start, duration }
+                | FaultSpec::Inf { field: fl, joint, start, duration } => Fault {
+                    kind: FaultKind::NonFinite {
+                        field: field(fl, i)?,
+                        value: if matches!(f, FaultSpec::Nan { .. }) { f64::NAN } else { f64::INFINITY },
+                    },
+                    joint: *joint,
+                    start: *start,
+                    duration: duration.unwrap_or(one),
+                },
+                FaultSpec::Spike { joint, start, magnitude, duration } => Fault {
+                    kind: FaultKind::EncoderBias { magnitude: *magnitude },
+                    joint: *joint,
+                    start: *start,
+                    duration: duration.unwrap_or(one),
+                },
+                FaultSpec::Offset { joint, start, magnitude } => Fault {
+                    kind: FaultKind::EncoderBias { magnitude: *magnitude },
+                    joint: *joint,
+                    start: *start,
+                    duration: f64::INFINITY,
+                },
+                FaultSpec::Drop { start, duration } => Fault {
+                    kind: FaultKind::Stale,
+                    joint: 0,
+                    start: *start,
+                    duration: duration.unwrap_or(one),
+                },
+                FaultSpec::Jitter { fraction, start, duration } => Fault {
+                    kind: FaultKind::Jitter { fraction: *fraction },
+                    joint: 0,
+                    start: *start,
+                    duration: duration.unwrap_or(f64::INFINITY),
+                },
+            })
+        })
+        .collect()
+}
+
+/// The scenario's watchdog, clamping to the controller's torque limits.
+fn watchdog(s: &Scenario, torque_limit: &[f64]) -> ExperimentResult<Option<Watchdog>> {
+    let Some(w) = &s.watchdog else { return Ok(None) };
+    let n = torque_limit.len();
+    let action = match w.action.as_str() {
+        "hold" => SafeAction::Hold,
+        "ramp_to_zero" => SafeAction::RampToZero { time: w.ramp_time.unwrap_or(0.5) },
+        "damped_stop" => SafeAction::DampedStop {
+            damping: match &w.damping {
+                Some(d) => d.expand("watchdog.damping", n)?,
+                None => vec![1.0; n],
+            },
+        },
+        other => {
+            return Err(ExperimentError::Scenario {
+                key: "watchdog.action".into(),
+                value: format!("\"{other}\""),
+                reason: "expected \"hold\", \"ramp_to_zero\" or \"damped_stop\"".into(),
+            })
+        }
+    };
+    Ok(Some(Watchdog { action, deadline_us: w.deadline_us, torque_limit: torque_limit.to_vec() }))
+}
+
+/// Position (lower, upper), velocity and torque limits.
+fn limits(s: &Scenario, model: &Model) -> ExperimentResult<Limits> {
+    let n = model.nv();
+    for (key, spec) in [
+        ("limits.position", &s.limits.position),
+        ("limits.velocity", &s.limits.velocity),
+        ("limits.torque", &s.limits.torque),
+    ] {
+        if let Some(v) = spec {
+            if let Some(x) = v.expand(key, n)?.into_iter().find(|x| !(x.is_finite() && *x > 0.0)) {
+                return Err(ExperimentError::Scenario {
+                    key: key.into(),
+                    value: format!("{x}"),
+                    reason: "every limit must be positive and finite".into(),
+                });
+            }
+        }
+    }
+    let position = match &s.limits.position {
+        Some(v) => v.expand("limits.position", n)?.into_iter().map(|p| (-p, p)).collect(),
+        None => model.position_limits().collect(),
+    };
+    let velocity = match &s.limits.velocity {
+        Some(v) => v.expand("limits.velocity", n)?,
+        None => model.velocity_limits().collect(),
+    };
+    let torque = match &s.limits.torque {
+        Some(v) => v.expand("limits.torque", n)?,
+        None => model.effort_limits().collect(),
+    };
+    Ok((position, velocity, torque))
+}
+
+/// Everything a run needs, built and checked: the scenario turned into its parts.
+pub(crate) struct Parts {
+    /// The robot (the plant's model).
+    pub(crate) model: Model,
+    /// Plant, sensors, controller, reference, disturbances, payload events, faults, watchdog.
+    pub(crate) cl: ClosedLoop<'static>,
+    pub(crate) controller_name: String,
+    pub(crate) diag_names: Vec<String>,
+    /// The reference's first sample (its tasks, in priority order).
+    pub(crate) template: ReferenceSample,
+    /// The logged task coordinates.
+    pub(crate) infos: Vec<TaskInfo>,
+    pub(crate) limits: Limits,
+    /// For task references: the tasks with the gains of (4.3) that the cost (4.36) uses.
+    pub(crate) cost_tasks: Option<Tasks>,
+    /// M̄ of a controller that uses time-delay estimation (the TDE stability check).
+    pub(crate) tde_m_bar: Option<Vec<f64>>,
+}
+
+/// The plant of a scenario at its initial configuration, with its initial torque.
+fn plant(s: &Scenario, model: &Model, q0: &[f64]) -> ExperimentResult<Plant> {
+    let plant_settings = PlantSettings {
+        substeps: s.plant.substeps,
+        friction: friction(s, model)?,
+        saturate: s.plant.saturate,
+    };
+    let mut plant = Plant::new(model.clone(), plant_settings, q0)?;
+    match s.plant.initial_torque.as_deref() {
+        None | Some("zero") => {}
+        Some("gravity") => {
+            let mut data = Data::new(model);
+            let g = tdectl_model::gravity_torque(model, &mut data, q0)?.clone_owned();
+            plant.set_initial_torque(g.as_slice())?;
+        }
+        Some(other) => {
+            return Err(ExperimentError::Scenario {
+                key: "plant.initial_torque".into(),
+                value: format!("\"{other}\""),
+                reason: "expected \"zero\" or \"gravity\"".into(),
+            })
+        }
+    }
+    Ok(plant)
+}
+
+/// Turn a scenario into its parts; every input error surfaces here, before any output.
+pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
+    let s = &loaded.scenario;
+    let model = load_model(s, &loaded.base_dir)?;
+    let n = model.nv();
+    let reference = build_reference(&s.reference, &model, &loaded.base_dir, s.duration)?;
+    let q0 = initial_configuration(s, &model, reference.as_ref())?;
+    let plant = plant(s, &model, &q0)?;
+    let limits = limits(s, &model)?;
+    let template = reference.template();
+    let context = BuildContext { scenario: s, model: &model, limits: &limits, template: &template };
+    let section = s.controller.section();
+    let ctrl = section.build(&context)?;
+    let tde_m_bar = section.tde_m_bar(&context)?;
+    let controller_name = ctrl.name().to_string();
+    let diag_names = ctrl.diagnostic_names();
+    let infos = task_infos(&model, &template)?;
+    let cl = ClosedLoop {
+        plant,
+        sensors: sensors(s, n)?,
+        controller: ctrl,
+        reference,
+        disturbances: disturbances(s, n)?,
+        payload_events: payload_events(s, &model)?,
+        settings: LoopSettings {
+            dt: s.sample_time,
+            duration: s.duration,
+            position_margin: s.divergence.position_margin,
+            velocity_factor: s.divergence.velocity_factor,
+            faults: faults(s)?,
+            watchdog: watchdog(s, &limits.2)?,
+            seed: s.seed,
+        },
+    };
+    cl.check()?;
+    let cost_tasks = if template.tasks.is_empty() {
+        None
+    } else {
+        // The controller's gains if it tracks the tasks through (4.3), else Tables 4.1 / 4.5.
+        let (kp, kd) = section.task_gains();
+        Some(task_hierarchy(&model, &template, &kp, &kd)?)
+    };
+    Ok(Parts { model, cl, controller_name, diag_names, template, infos, limits, cost_tasks, tde_m_bar })
+}
+
+/// Build and check everything a scenario names without running it: the errors `run_scenario`
+/// would give before its first step.
+pub fn check_scenario(loaded: &LoadedScenario) -> ExperimentResult<()> {
+    build(loaded).map(|_| ())
 }

@@ -6,12 +6,12 @@
 //! loosen it at the price of a `health_loosened` warning.
 
 use crate::log::RunLog;
-use crate::runner::Summary;
 use crate::scenario::HealthSpec;
+use crate::summary::Summary;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
-use tdectl_control::{ReferenceSample, TaskKind};
-use tdectl_model::spatial::{rotation_exp, rotation_log, Vec3};
+use tdectl_control::{ReferenceSample, TaskKind, TaskTarget};
+use tdectl_model::spatial::{rotation_exp, rotation_log, Placement, Vec3};
 use tdectl_model::{crba, forward_kinematics, frame_jacobian, frame_placement, Data, JointKind, Model};
 use tdectl_sim::{PayloadAction, PayloadEvent};
 
@@ -213,15 +213,41 @@ fn excesses(inp: &HealthInputs, dt: f64) -> Vec<Excess> {
 }
 
 /// The health of a finished run: `Some(detail)` when an `ok` run is to end `limits_violated`,
-/// and the warnings.
+/// and the warnings, in a fixed order (limits, chatter, time at limits, QP, TDE, tasks).
 pub(crate) fn assess(summary: &Summary, inp: &HealthInputs) -> (Option<String>, Vec<Warning>) {
     let (th, mut warnings) = HealthThresholds::from_spec(inp.spec);
     let dt = summary.sample_time;
-    let rows = inp.log.len();
     let n = inp.model.nv();
-    let ok = summary.status == "ok";
+    let violated = limit_checks(inp, &th, dt, &mut warnings);
+    let detail = (summary.status == "ok").then_some(violated).flatten();
+    warnings.extend(chatter_checks(summary, inp, &th));
+    warnings.extend(time_at_limit_checks(inp, &th, dt));
+    warnings.extend(qp_checks(summary, &th));
+    let q = Columns::new(inp.log, "q", n);
+    let v = Columns::new(inp.log, "v", n);
+    let stride = ((0.01 / dt).round() as usize).max(1);
+    if let (Some(q), Some(m_bar)) = (&q, inp.m_bar) {
+        if let Some(w) = tde_check(inp, q, m_bar, stride, dt, th.tde_eigenvalue) {
+            warnings.push(w);
+        }
+    }
+    if let (Some(q), Some(v), false) = (&q, &v, inp.template.tasks.is_empty()) {
+        if let Some(w) = null_space_check(inp, q, v, stride, th.null_space_drift) {
+            warnings.push(w);
+        }
+        warnings.extend(task_checks(inp, q, &th));
+    }
+    (detail, warnings)
+}
 
-    // Limits: the worst excess beyond the tolerance ends the status; smaller ones warn.
+/// Limits: the worst excess beyond the tolerance is the `limits_violated` detail (with the other
+/// violating joints named after it); smaller excesses warn.
+fn limit_checks(
+    inp: &HealthInputs,
+    th: &HealthThresholds,
+    dt: f64,
+    warnings: &mut Vec<Warning>,
+) -> Option<String> {
     let mut violated: Vec<(f64, String)> = Vec::new();
     for e in excesses(inp, dt) {
         let tol = th.limit_excess * e.scale;
@@ -256,7 +282,7 @@ pub(crate) fn assess(summary: &Summary, inp: &HealthInputs) -> (Option<String>, 
         }
     }
     violated.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let detail = (ok && !violated.is_empty()).then(|| {
+    (!violated.is_empty()).then(|| {
         let mut d = violated[0].1.clone();
         if violated.len() > 1 {
             let others: Vec<&str> =
@@ -264,9 +290,12 @@ pub(crate) fn assess(summary: &Summary, inp: &HealthInputs) -> (Option<String>, 
             d.push_str(&format!("; also {}", others.join(", ")));
         }
         d
-    });
+    })
+}
 
-    // Torque chatter, from the summary's RMS of Δτ per joint.
+/// Torque chatter, from the summary's RMS of Δτ per joint.
+fn chatter_checks(summary: &Summary, inp: &HealthInputs, th: &HealthThresholds) -> Vec<Warning> {
+    let mut warnings = Vec::new();
     for (j, (&rms, &lim)) in summary.delta_tau_rms.iter().zip(inp.torque_limits).enumerate() {
         let ratio = rms / lim;
         if lim.is_finite() && ratio.is_finite() && ratio > th.torque_chatter {
@@ -284,8 +313,14 @@ pub(crate) fn assess(summary: &Summary, inp: &HealthInputs) -> (Option<String>, 
             });
         }
     }
+    warnings
+}
 
-    // Time at the velocity and torque limits.
+/// Time within 1 % of the velocity limit and at the torque limit.
+fn time_at_limit_checks(inp: &HealthInputs, th: &HealthThresholds, dt: f64) -> Vec<Warning> {
+    let mut warnings = Vec::new();
+    let rows = inp.log.len();
+    let n = inp.model.nv();
     if rows > 0 {
         for j in 0..n {
             let (_, vu, tu) = joint_unit(inp.model, j);
@@ -331,8 +366,12 @@ pub(crate) fn assess(summary: &Summary, inp: &HealthInputs) -> (Option<String>, 
             }
         }
     }
+    warnings
+}
 
-    // QP softening and fallback.
+/// Softened and fallback QP steps.
+fn qp_checks(summary: &Summary, th: &HealthThresholds) -> Vec<Warning> {
+    let mut warnings = Vec::new();
     if let Some(qp) = &summary.qp {
         for (code, steps, first, threshold, what) in [
             (
@@ -364,22 +403,7 @@ pub(crate) fn assess(summary: &Summary, inp: &HealthInputs) -> (Option<String>, 
             }
         }
     }
-
-    let q = Columns::new(inp.log, "q", n);
-    let v = Columns::new(inp.log, "v", n);
-    let stride = ((0.01 / dt).round() as usize).max(1);
-    if let (Some(q), Some(m_bar)) = (&q, inp.m_bar) {
-        if let Some(w) = tde_check(inp, q, m_bar, stride, dt, th.tde_eigenvalue) {
-            warnings.push(w);
-        }
-    }
-    if let (Some(q), Some(v), false) = (&q, &v, inp.template.tasks.is_empty()) {
-        if let Some(w) = null_space_check(inp, q, v, stride, th.null_space_drift) {
-            warnings.push(w);
-        }
-        warnings.extend(task_checks(inp, q, &th));
-    }
-    (detail, warnings)
+    warnings
 }
 
 /// The columns `<prefix>0 … <prefix>{n−1}` of the log.
@@ -596,114 +620,140 @@ fn reach(model: &Model, frame: &str) -> Option<(Vec3, f64)> {
 /// `task_unreachable`: a position target beyond the arm's reach, or a task error that stays above
 /// its threshold over the whole second half of the run (true state).
 fn task_checks(inp: &HealthInputs, q: &Columns, th: &HealthThresholds) -> Vec<Warning> {
-    let model = inp.model;
-    let n = model.nv();
     let mut out = Vec::new();
     let Some(t) = inp.log.column("t") else { return out };
-    let rows = inp.log.len();
     let Some(&t_end) = t.last() else { return out };
-    let half = t_end / 2.0;
-    let mut data = Data::new(model);
-    let mut qk = vec![0.0; n];
+    let mut data = Data::new(inp.model);
     for task in &inp.template.tasks {
-        let coords: Vec<String> = match &task.kind {
-            TaskKind::Position { axes, .. } => {
-                axes.iter().map(|a| format!("{}.{}", task.name, ["x", "y", "z"][*a])).collect()
-            }
-            TaskKind::Orientation { .. } => {
-                ["ox", "oy", "oz"].iter().map(|a| format!("{}.{a}", task.name)).collect()
-            }
-            TaskKind::Joint { joints } => joints.iter().map(|j| format!("{}.q{j}", task.name)).collect(),
-        };
-        let Some(refs) =
-            coords.iter().map(|c| inp.log.column(&format!("{c}_ref"))).collect::<Option<Vec<_>>>()
+        let Some(refs) = task_coordinates(task)
+            .iter()
+            .map(|c| inp.log.column(&format!("{c}_ref")))
+            .collect::<Option<Vec<_>>>()
         else {
             continue;
         };
-        // The reach: a position target farther from the chain's first joint than the chain is long.
-        if let TaskKind::Position { frame, axes } = &task.kind {
-            if let Some((center, r)) = reach(model, frame) {
-                let (mut far, mut at) = (0.0f64, 0.0);
-                for k in 0..rows {
-                    let d: f64 =
-                        axes.iter().zip(&refs).map(|(&a, c)| (c[k] - center[a]).powi(2)).sum::<f64>().sqrt();
-                    if d > far {
-                        far = d;
-                        at = t[k];
-                    }
-                }
-                if far > r * (1.0 + 1e-9) {
-                    out.push(Warning {
-                        code: "task_unreachable".into(),
-                        subject: format!("task {}", task.name),
-                        value: far,
-                        threshold: r,
-                        message: format!(
-                            "the target of task {} is {far:.4} m from the first joint of its chain at t = {at:.3} s; the arm reaches at most {r:.4} m",
-                            task.name
-                        ),
-                    });
-                    continue;
-                }
-            }
+        if let Some(w) = unreachable_target(inp, task, &refs, t) {
+            out.push(w);
+            continue;
         }
-        // The error over the second half of the run.
-        let (threshold, unit) = match &task.kind {
-            TaskKind::Position { .. } => (th.task_error_position, "m"),
-            TaskKind::Joint { joints }
-                if joints.iter().any(|&j| model.joints()[j].kind == JointKind::Prismatic) =>
-            {
-                (th.task_error_position, "m")
-            }
-            _ => (th.task_error_angle, "rad"),
-        };
-        let mut min = f64::INFINITY;
-        for k in (0..rows).filter(|&k| t[k] >= half) {
-            if !q.row(k, &mut qk) {
-                continue;
-            }
-            let e = match &task.kind {
-                TaskKind::Position { frame, axes } => {
-                    let Ok(id) = model.frame_id(frame) else { break };
-                    if forward_kinematics(model, &mut data, &qk).is_err() {
-                        continue;
-                    }
-                    let Ok(p) = frame_placement(model, &data, id) else { break };
-                    axes.iter()
-                        .zip(&refs)
-                        .map(|(&a, c)| (c[k] - p.translation[a]).powi(2))
-                        .sum::<f64>()
-                        .sqrt()
-                }
-                TaskKind::Orientation { frame } => {
-                    let Ok(id) = model.frame_id(frame) else { break };
-                    if forward_kinematics(model, &mut data, &qk).is_err() {
-                        continue;
-                    }
-                    let Ok(p) = frame_placement(model, &data, id) else { break };
-                    let target = rotation_exp(&Vec3::new(refs[0][k], refs[1][k], refs[2][k]));
-                    rotation_log(&(target * p.rotation.transpose())).norm()
-                }
-                TaskKind::Joint { joints } => {
-                    joints.iter().zip(&refs).map(|(&j, c)| (c[k] - qk[j]).powi(2)).sum::<f64>().sqrt()
-                }
-            };
-            if e.is_finite() {
-                min = min.min(e);
-            }
-        }
-        if min.is_finite() && min > threshold {
-            out.push(Warning {
-                code: "task_unreachable".into(),
-                subject: format!("task {}", task.name),
-                value: min,
-                threshold,
-                message: format!(
-                    "the error of task {} never came below {min:.4} {unit} after t = {half:.3} s (threshold {threshold} {unit})",
-                    task.name
-                ),
-            });
-        }
+        out.extend(unsettled_error(inp, task, &refs, q, t, t_end / 2.0, th, &mut data));
     }
     out
+}
+
+/// A task's logged coordinates (`ee.x`, `ee.ox`, `q1.q0`, …).
+fn task_coordinates(task: &TaskTarget) -> Vec<String> {
+    match &task.kind {
+        TaskKind::Position { axes, .. } => {
+            axes.iter().map(|a| format!("{}.{}", task.name, ["x", "y", "z"][*a])).collect()
+        }
+        TaskKind::Orientation { .. } => {
+            ["ox", "oy", "oz"].iter().map(|a| format!("{}.{a}", task.name)).collect()
+        }
+        TaskKind::Joint { joints } => joints.iter().map(|j| format!("{}.q{j}", task.name)).collect(),
+    }
+}
+
+/// The reach: a position target farther from the chain's first joint than the chain is long.
+fn unreachable_target(inp: &HealthInputs, task: &TaskTarget, refs: &[&[f64]], t: &[f64]) -> Option<Warning> {
+    let TaskKind::Position { frame, axes } = &task.kind else { return None };
+    let (center, r) = reach(inp.model, frame)?;
+    let (mut far, mut at) = (0.0f64, 0.0);
+    for k in 0..inp.log.len() {
+        let d: f64 = axes.iter().zip(refs).map(|(&a, c)| (c[k] - center[a]).powi(2)).sum::<f64>().sqrt();
+        if d > far {
+            far = d;
+            at = t[k];
+        }
+    }
+    (far > r * (1.0 + 1e-9)).then(|| Warning {
+        code: "task_unreachable".into(),
+        subject: format!("task {}", task.name),
+        value: far,
+        threshold: r,
+        message: format!(
+            "the target of task {} is {far:.4} m from the first joint of its chain at t = {at:.3} s; the arm reaches at most {r:.4} m",
+            task.name
+        ),
+    })
+}
+
+/// The smallest error of a task over the second half of the run (from `half` on), if it never
+/// comes below its threshold.
+#[allow(clippy::too_many_arguments)]
+fn unsettled_error(
+    inp: &HealthInputs,
+    task: &TaskTarget,
+    refs: &[&[f64]],
+    q: &Columns,
+    t: &[f64],
+    half: f64,
+    th: &HealthThresholds,
+    data: &mut Data,
+) -> Option<Warning> {
+    let model = inp.model;
+    let (threshold, unit) = match &task.kind {
+        TaskKind::Position { .. } => (th.task_error_position, "m"),
+        TaskKind::Joint { joints }
+            if joints.iter().any(|&j| model.joints()[j].kind == JointKind::Prismatic) =>
+        {
+            (th.task_error_position, "m")
+        }
+        _ => (th.task_error_angle, "rad"),
+    };
+    let mut qk = vec![0.0; model.nv()];
+    let mut min = f64::INFINITY;
+    for k in (0..inp.log.len()).filter(|&k| t[k] >= half) {
+        if !q.row(k, &mut qk) {
+            continue;
+        }
+        match task_error(model, data, task, refs, k, &qk) {
+            Err(()) => break,
+            Ok(Some(e)) if e.is_finite() => min = min.min(e),
+            Ok(_) => {}
+        }
+    }
+    (min.is_finite() && min > threshold).then(|| Warning {
+        code: "task_unreachable".into(),
+        subject: format!("task {}", task.name),
+        value: min,
+        threshold,
+        message: format!(
+            "the error of task {} never came below {min:.4} {unit} after t = {half:.3} s (threshold {threshold} {unit})",
+            task.name
+        ),
+    })
+}
+
+/// A task's error at sample `k` of configuration `qk`: `Err` when the task's frame does not
+/// exist (no sample can be evaluated), `Ok(None)` when the kinematics fail at this sample.
+fn task_error(
+    model: &Model,
+    data: &mut Data,
+    task: &TaskTarget,
+    refs: &[&[f64]],
+    k: usize,
+    qk: &[f64],
+) -> Result<Option<f64>, ()> {
+    let placement = |data: &mut Data, frame: &str| -> Result<Option<Placement>, ()> {
+        let id = model.frame_id(frame).map_err(|_| ())?;
+        if forward_kinematics(model, data, qk).is_err() {
+            return Ok(None);
+        }
+        frame_placement(model, data, id).map(Some).map_err(|_| ())
+    };
+    Ok(Some(match &task.kind {
+        TaskKind::Position { frame, axes } => {
+            let Some(p) = placement(data, frame)? else { return Ok(None) };
+            axes.iter().zip(refs).map(|(&a, c)| (c[k] - p.translation[a]).powi(2)).sum::<f64>().sqrt()
+        }
+        TaskKind::Orientation { frame } => {
+            let Some(p) = placement(data, frame)? else { return Ok(None) };
+            let target = rotation_exp(&Vec3::new(refs[0][k], refs[1][k], refs[2][k]));
+            rotation_log(&(target * p.rotation.transpose())).norm()
+        }
+        TaskKind::Joint { joints } => {
+            joints.iter().zip(refs).map(|(&j, c)| (c[k] - qk[j]).powi(2)).sum::<f64>().sqrt()
+        }
+    }))
 }

@@ -4,26 +4,40 @@
 //! controller; [`run_scenario`] builds them (every input error surfaces before any output),
 //! runs the closed loop and writes `summary.json`, `log.csv` and PNG plots atomically.
 //! The reproduction of every experiment (`tdectl reproduce`) is built on these in the `tdectl` crate.
+//!
+//! - `scenario`: the file format; `controllers`: the `[controller]` section, one module per
+//!   family, every kind registered once;
+//! - `build`: a scenario turned into its parts (robot, plant, sensors, reference, limits, faults,
+//!   watchdog, controller), every input checked;
+//! - `runner`: the closed loop with the `record`er on each period, then the `summary` and its
+//!   `health`, written by `outputs`;
+//! - `metrics`, `log`, `plot`, `qp_dump`, `bench`: the pieces they use.
 
 #![warn(missing_docs)]
 
 mod bench;
 mod build;
+pub mod controllers;
 mod error;
 mod health;
 pub mod log;
 pub mod metrics;
+mod outputs;
 pub mod plot;
 pub mod qp_dump;
+mod record;
 mod runner;
 pub mod scenario;
+mod summary;
 
 pub use bench::{bench_scenario, BenchReport};
+pub use build::check_scenario;
 pub use build::input_files;
 pub use error::{ExperimentError, ExperimentResult};
 pub use health::{HealthThresholds, Warning};
 pub use log::{write_atomically, LogError, RunLog};
 pub use plot::{is_tdectl_png, plot_panels, plot_xy, Panel, PlotError, Series};
 pub use qp_dump::{QpDump, StepRange};
-pub use runner::{check_scenario, run_scenario, Costs, RunOptions, Summary, Violations, WatchdogStats};
+pub use runner::{run_scenario, RunOptions};
 pub use scenario::{load_scenario, parse_scenario, LoadedScenario, Scenario};
+pub use summary::{Costs, Summary, Violations, WatchdogStats};

@@ -6,6 +6,11 @@ use crate::error::{ExperimentError, ExperimentResult};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+pub use crate::controllers::{
+    AbsSpec, AismcSpec, AsmcSpec, ComputedTorqueSpec, ControllerSpec, HimpcSpec, IbsSpec, ImpcSpec, PdSpec,
+    TaskBaselineSpec, TdcSpec,
+};
+
 /// A scenario.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -357,152 +362,6 @@ pub enum ReferenceSpec {
     },
 }
 
-/// The controller and its parameters. Omitted parameters take the dissertation's values
-/// (ḡ: Sec. 2.4.1 for planar3, Sec. 4.6's M̄⁻¹ for iiwa14; other robots must give `g_bar`).
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ControllerSpec {
-    /// Joint PD (test controller, not from the dissertation).
-    Pd {
-        /// K_P per joint (or one for all), N·m/rad.
-        kp: ScalarOrVec,
-        /// K_D per joint (or one for all), N·m·s/rad.
-        kd: ScalarOrVec,
-    },
-    /// IBS (2.1)–(2.3).
-    Ibs {
-        /// ḡ = M̄⁻¹.
-        #[serde(default)]
-        g_bar: Option<ScalarOrVec>,
-        /// k₁ (8).
-        #[serde(default)]
-        k1: Option<ScalarOrVec>,
-        /// k₂ (8).
-        #[serde(default)]
-        k2: Option<ScalarOrVec>,
-    },
-    /// TDC: IBS written with K_P, K_D (Remark 2).
-    Tdc {
-        /// ḡ = M̄⁻¹.
-        #[serde(default)]
-        g_bar: Option<ScalarOrVec>,
-        /// K_P (64).
-        #[serde(default)]
-        kp: Option<ScalarOrVec>,
-        /// K_D (16).
-        #[serde(default)]
-        kd: Option<ScalarOrVec>,
-    },
-    /// AISMC (2.19)–(2.31).
-    Aismc {
-        /// ḡ = M̄⁻¹.
-        #[serde(default)]
-        g_bar: Option<ScalarOrVec>,
-        /// k₁ (8).
-        #[serde(default)]
-        k1: Option<ScalarOrVec>,
-        /// k₂ (8).
-        #[serde(default)]
-        k2: Option<ScalarOrVec>,
-        /// Q = q_weight·I (20).
-        #[serde(default)]
-        q_weight: Option<f64>,
-        /// R = r_weight·I (1).
-        #[serde(default)]
-        r_weight: Option<f64>,
-        /// With the LQR term (true).
-        #[serde(default)]
-        lqr: Option<bool>,
-        /// b (10/11).
-        #[serde(default)]
-        b: Option<f64>,
-        /// Setting bounds ϖ ([0.002, 0.001, 0.001]).
-        #[serde(default)]
-        setting_bound: Option<ScalarOrVec>,
-        /// ϕ (50).
-        #[serde(default)]
-        phi: Option<f64>,
-        /// ς (1e-5).
-        #[serde(default)]
-        varsigma: Option<f64>,
-        /// ι (1e-5).
-        #[serde(default)]
-        iota: Option<f64>,
-        /// r(0) (0).
-        #[serde(default)]
-        r0: Option<f64>,
-        /// `"proposed"` (2.27)–(2.30) or `"psdbf88"` (reference [88]'s barrier as the gain).
-        #[serde(default)]
-        barrier: Option<String>,
-    },
-    /// ASMC: TDC + adaptive SMC of reference [29] with the Ch. 2 values (ϕ = 2.5e3).
-    Asmc(AsmcSpec),
-    /// TSMC: the same controller with the Ch. 3 values (ϕ = 2.5e4).
-    Tsmc(AsmcSpec),
-    /// ABS: adaptive backstepping of reference [72] on the nominal model.
-    Abs {
-        /// k₁ (8).
-        #[serde(default)]
-        k1: Option<ScalarOrVec>,
-        /// k₂ (8).
-        #[serde(default)]
-        k2: Option<ScalarOrVec>,
-        /// Adaptation gain Γ diagonal, one value or 3n (0.5).
-        #[serde(default)]
-        gamma: Option<ScalarOrVec>,
-    },
-    /// IMPC (3.2)–(3.10), Sec. 3.4.1 values; the limits are the scenario's `[limits]`.
-    Impc {
-        /// ḡ = M̄⁻¹.
-        #[serde(default)]
-        g_bar: Option<ScalarOrVec>,
-        /// Prediction horizon N (15).
-        #[serde(default)]
-        horizon: Option<usize>,
-        /// Q diagonal: 4 block weights for (q, q̇, q(k−1), q̇(k−1)) ([500, 10, 50, 1]) or 4n
-        /// entries in that order.
-        #[serde(default)]
-        state_weight: Option<Vec<f64>>,
-        /// R diagonal (5).
-        #[serde(default)]
-        input_weight: Option<ScalarOrVec>,
-        /// Exact-penalty weight ρ of the softened state constraints (1e6).
-        #[serde(default)]
-        soft_penalty: Option<f64>,
-        /// Quadratic slack weight w (1e6).
-        #[serde(default)]
-        soft_weight: Option<f64>,
-        /// QP iteration cap per step (500).
-        #[serde(default)]
-        max_iterations: Option<usize>,
-        /// One QP per joint (true, exact for diagonal ḡ, Q, R) or one dense QP for all (false).
-        #[serde(default)]
-        split_joints: Option<bool>,
-    },
-    /// HIMPC (4.28)–(4.34) on the reference's task hierarchy; `hiqp` is the same with N = 1.
-    Himpc(HimpcSpec),
-    /// HIQP: HIMPC with N = 1 (Sec. 4.5.2).
-    Hiqp(HimpcSpec),
-    /// OSF: operational-space control with null-space projections on the nominal model ([150] style).
-    Osf(TaskBaselineSpec),
-    /// TDEOSF: the same with M̄ and TDE ([145] style).
-    Tdeosf(TaskBaselineSpec),
-    /// HQP: model-based hierarchical QPs with Cartesian-force costs ([61] style).
-    Hqp(TaskBaselineSpec),
-    /// Computed torque on the nominal model (not in the dissertation).
-    ComputedTorque {
-        /// K_P (64).
-        #[serde(default)]
-        kp: Option<ScalarOrVec>,
-        /// K_D (16).
-        #[serde(default)]
-        kd: Option<ScalarOrVec>,
-        /// `"nominal"` (DESIGN.md's identified model, default) or `"exact"` (the plant's model).
-        #[serde(default)]
-        model: Option<String>,
-    },
-}
-
 /// One injected fault.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -588,94 +447,6 @@ pub struct WatchdogSpec {
     /// A step longer than this counts as failed, µs (none).
     #[serde(default)]
     pub deadline_us: Option<f64>,
-}
-
-/// Parameters of HIMPC/HIQP (omitted: Sec. 4.5.1 / 4.6.1 values).
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct HimpcSpec {
-    /// M̄ diagonal (planar3: 0.033 per joint, Sec. 4.5.1; iiwa14: DESIGN.md's).
-    #[serde(default)]
-    pub m_bar: Option<ScalarOrVec>,
-    /// Prediction horizon N (5; `hiqp`: 1).
-    #[serde(default)]
-    pub horizon: Option<usize>,
-    /// Qᵢ weight per level, or one for all (200).
-    #[serde(default)]
-    pub task_weight: Option<ScalarOrVec>,
-    /// Rᵢ weight per level, or one for all (10).
-    #[serde(default)]
-    pub input_weight: Option<ScalarOrVec>,
-    /// K_P per task in the reference's task order, or one for all (Tables 4.1/4.5: 200 for the
-    /// first task, 50 for the others).
-    #[serde(default)]
-    pub stiffness: Option<ScalarOrVec>,
-    /// K_V per task (10 for the first, 5 for the others).
-    #[serde(default)]
-    pub damping: Option<ScalarOrVec>,
-    /// Exact-penalty weight ρ of softened state limits (1e6).
-    #[serde(default)]
-    pub soft_penalty: Option<f64>,
-    /// Quadratic slack weight w (1e6).
-    #[serde(default)]
-    pub soft_weight: Option<f64>,
-    /// QP iteration cap per level (500).
-    #[serde(default)]
-    pub max_iterations: Option<usize>,
-    /// Not in the dissertation: K_V of an extra lowest level damping every joint (off).
-    #[serde(default)]
-    pub null_damping: Option<f64>,
-}
-
-/// Parameters of the task-space baselines OSF, TDEOSF, HQP (omitted: their defaults).
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct TaskBaselineSpec {
-    /// K_P per task (Tables 4.1 / 4.5: 200 for the first task, 50 for the others).
-    #[serde(default)]
-    pub stiffness: Option<ScalarOrVec>,
-    /// K_V per task (10, then 5).
-    #[serde(default)]
-    pub damping: Option<ScalarOrVec>,
-    /// TDEOSF's M̄ (the dissertation's, as for HIMPC).
-    #[serde(default)]
-    pub m_bar: Option<ScalarOrVec>,
-    /// Relative eigenvalue floor below which an inverted matrix counts as singular (1e-4).
-    #[serde(default)]
-    pub singular_tolerance: Option<f64>,
-    /// OSF/TDEOSF joint damping in the remaining null space, 1/s (10).
-    #[serde(default)]
-    pub null_damping: Option<f64>,
-    /// HQP's ε (1e-6).
-    #[serde(default)]
-    pub regularization: Option<f64>,
-    /// `"nominal"` (DESIGN.md's identified model, default) or `"exact"` for OSF and HQP.
-    #[serde(default)]
-    pub model: Option<String>,
-}
-
-/// Parameters of ASMC/TSMC (omitted: the chapter's values).
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct AsmcSpec {
-    /// ḡ = M̄⁻¹.
-    #[serde(default)]
-    pub g_bar: Option<ScalarOrVec>,
-    /// K_P (64).
-    #[serde(default)]
-    pub kp: Option<ScalarOrVec>,
-    /// K_D (16).
-    #[serde(default)]
-    pub kd: Option<ScalarOrVec>,
-    /// α (50).
-    #[serde(default)]
-    pub alpha: Option<ScalarOrVec>,
-    /// ϕ (2.5e3 for ASMC, 2.5e4 for TSMC).
-    #[serde(default)]
-    pub phi: Option<ScalarOrVec>,
-    /// ε ([0.002, 0.001, 0.001]).
-    #[serde(default)]
-    pub setting_bound: Option<ScalarOrVec>,
 }
 
 /// Limits given to constrained controllers and checked in the summary.

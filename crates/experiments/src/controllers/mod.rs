@@ -1,0 +1,253 @@
+//! The `[controller]` section of a scenario file, one kind at a time: each kind's parameters
+//! (a serde struct whose omitted fields take the dissertation's values) and the code that builds
+//! its controller from them live together, by family (`joint`, `predictive`, `task`), and every
+//! kind is registered once, in [`kinds!`]'s table below. Adding a controller: its spec and
+//! [`ControllerSection`] impl in its family's module, and one line in the table.
+
+mod joint;
+mod predictive;
+mod task;
+
+pub use joint::{
+    AbsSpec, AismcSpec, AsmcKind, AsmcSpec, ComputedTorqueSpec, IbsSpec, PdSpec, TdcSpec, TsmcKind,
+};
+pub use predictive::{HimpcKind, HimpcSpec, HiqpKind, ImpcSpec};
+pub use task::{HqpKind, OsfKind, TaskBaselineSpec, TdeosfKind};
+
+use crate::error::{ExperimentError, ExperimentResult};
+use crate::scenario::{ScalarOrVec, Scenario};
+use serde::{Deserialize, Serialize};
+use tdectl_control::abs::nominal_model;
+use tdectl_control::task::Tasks;
+use tdectl_control::{Controller, ReferenceSample};
+use tdectl_model::Model;
+
+/// Position (lower, upper), velocity and torque limits per joint, resolved from `[limits]` and
+/// the URDF.
+pub type Limits = (Vec<(f64, f64)>, Vec<f64>, Vec<f64>);
+
+/// What building a controller reads: the scenario, the robot, the limits and the reference's
+/// shape (its tasks).
+pub struct BuildContext<'a> {
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// The robot (the plant's model; a model-based controller is given its nominal copy).
+    pub model: &'a Model,
+    /// The resolved limits.
+    pub limits: &'a Limits,
+    /// The reference's first sample (which tasks, in priority order).
+    pub template: &'a ReferenceSample,
+}
+
+impl BuildContext<'_> {
+    /// Degrees of freedom.
+    pub fn nv(&self) -> usize {
+        self.model.nv()
+    }
+
+    /// Torque limits, N·m.
+    pub fn torque_limit(&self) -> Vec<f64> {
+        self.limits.2.clone()
+    }
+}
+
+/// One controller kind's section.
+pub trait ControllerSection {
+    /// Build the controller (every bad value is an error naming its key).
+    fn build(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>>;
+
+    /// M̄ = ḡ⁻¹ if the controller uses time-delay estimation (the run's TDE stability check),
+    /// else `None`.
+    fn tde_m_bar(&self, _c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
+        Ok(None)
+    }
+
+    /// K_P and K_V per task, if the controller tracks tasks through (4.3): the cost (4.36) uses
+    /// the controller's own gains.
+    fn task_gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
+        (None, None)
+    }
+}
+
+/// The table of controller kinds: `Variant(Spec) = "kind"`, one line each.
+macro_rules! kinds {
+    ($($(#[$doc:meta])* $variant:ident($spec:ty) = $name:literal,)*) => {
+        /// The controller and its parameters (`kind = "…"` picks the row of the table).
+        #[derive(Clone, Debug, Deserialize, Serialize)]
+        #[serde(tag = "kind", deny_unknown_fields)]
+        pub enum ControllerSpec {
+            $($(#[$doc])* #[serde(rename = $name)] $variant($spec),)*
+        }
+
+        impl ControllerSpec {
+            /// The kind's section (builder and properties).
+            pub fn section(&self) -> &dyn ControllerSection {
+                match self {
+                    $(Self::$variant(s) => s,)*
+                }
+            }
+
+            /// The kind's name in scenario files.
+            pub fn kind(&self) -> &'static str {
+                match self {
+                    $(Self::$variant(_) => $name,)*
+                }
+            }
+
+            /// Every kind, in the table's order.
+            pub const KINDS: &'static [&'static str] = &[$($name),*];
+        }
+    };
+}
+
+kinds! {
+    /// Joint PD (a test controller, not from the dissertation).
+    Pd(PdSpec) = "pd",
+    /// IBS (2.1)–(2.3).
+    Ibs(IbsSpec) = "ibs",
+    /// TDC: IBS written with K_P, K_D (Remark 2).
+    Tdc(TdcSpec) = "tdc",
+    /// AISMC (2.19)–(2.31).
+    Aismc(AismcSpec) = "aismc",
+    /// ASMC: TDC + adaptive SMC of reference [29] with the Ch. 2 values (ϕ = 2.5e3).
+    Asmc(AsmcKind) = "asmc",
+    /// TSMC: the same controller with the Ch. 3 values (ϕ = 2.5e4).
+    Tsmc(TsmcKind) = "tsmc",
+    /// ABS: adaptive backstepping of reference [72] on the nominal model.
+    Abs(AbsSpec) = "abs",
+    /// IMPC (3.2)–(3.10), Sec. 3.4.1 values; the limits are the scenario's `[limits]`.
+    Impc(ImpcSpec) = "impc",
+    /// HIMPC (4.28)–(4.34) on the reference's task hierarchy.
+    Himpc(HimpcKind) = "himpc",
+    /// HIQP: HIMPC with N = 1 (Sec. 4.5.2).
+    Hiqp(HiqpKind) = "hiqp",
+    /// OSF: operational-space control with null-space projections on the nominal model ([150] style).
+    Osf(OsfKind) = "osf",
+    /// TDEOSF: the same with M̄ and TDE ([145] style).
+    Tdeosf(TdeosfKind) = "tdeosf",
+    /// HQP: model-based hierarchical QPs with Cartesian-force costs ([61] style).
+    Hqp(HqpKind) = "hqp",
+    /// Computed torque on the nominal model (not in the dissertation).
+    ComputedTorque(ComputedTorqueSpec) = "computed_torque",
+}
+
+/// `g_bar` from the scenario, or the dissertation's for its robots.
+pub(crate) fn g_bar(spec: &Option<ScalarOrVec>, s: &Scenario, n: usize) -> ExperimentResult<Vec<f64>> {
+    if let Some(g) = spec {
+        return g.expand("controller.g_bar", n);
+    }
+    match (s.robot.as_str(), n) {
+        ("planar3" | "planar3_vertical", 3) => Ok(vec![14.0, 32.0, 80.0]),
+        ("iiwa14", 7) => {
+            Ok([0.1, 0.21, 0.033, 0.042, 0.001, 0.001, 0.0003].iter().map(|m| 1.0 / m).collect())
+        }
+        _ => Err(ExperimentError::Scenario {
+            key: "controller.g_bar".into(),
+            value: "(missing)".into(),
+            reason: format!("no dissertation default for robot '{}': give ḡ = M̄⁻¹ per joint", s.robot),
+        }),
+    }
+}
+
+/// M̄ = ḡ⁻¹ for the TDE check.
+pub(crate) fn inverse(g: Vec<f64>) -> Option<Vec<f64>> {
+    Some(g.iter().map(|g| 1.0 / g).collect())
+}
+
+/// The scenario's value, or `default` (one per joint, or one value for all joints).
+pub(crate) fn or_default(
+    spec: &Option<ScalarOrVec>,
+    key: &str,
+    n: usize,
+    default: &[f64],
+) -> ExperimentResult<Vec<f64>> {
+    match spec {
+        Some(v) => v.expand(key, n),
+        None if default.len() == n => Ok(default.to_vec()),
+        None => Ok(vec![default[0]; n]),
+    }
+}
+
+/// M̄ of Chapter 4: the scenario's, or the dissertation's for its robots (planar3: 0.033 per
+/// joint, Sec. 4.5.1 — not the ḡ of Chapters 2–3; iiwa14: Sec. 4.6.1).
+pub(crate) fn m_bar_ch4(spec: &Option<ScalarOrVec>, s: &Scenario, n: usize) -> ExperimentResult<Vec<f64>> {
+    if let Some(m) = spec {
+        return m.expand("controller.m_bar", n);
+    }
+    match (s.robot.as_str(), n) {
+        ("planar3" | "planar3_vertical", 3) => Ok(vec![0.033; 3]),
+        ("iiwa14", 7) => Ok(vec![0.1, 0.21, 0.033, 0.042, 0.001, 0.001, 0.0003]),
+        _ => Err(ExperimentError::Scenario {
+            key: "controller.m_bar".into(),
+            value: "(missing)".into(),
+            reason: format!("no dissertation default for robot '{}': give M̄ per joint", s.robot),
+        }),
+    }
+}
+
+/// The reference's tasks with K_P, K_V per task (Tables 4.1 / 4.5 by default: 200 / 10 for the
+/// first task, 50 / 5 for the others).
+pub(crate) fn task_hierarchy(
+    model: &Model,
+    template: &ReferenceSample,
+    stiffness: &Option<ScalarOrVec>,
+    damping: &Option<ScalarOrVec>,
+) -> ExperimentResult<Tasks> {
+    let k = template.tasks.len();
+    if k == 0 {
+        return Err(ExperimentError::Scenario {
+            key: "reference.kind".into(),
+            value: "(joint reference)".into(),
+            reason: "a task-space controller needs a task reference (rt1 … rt4, cartesian_waypoints)".into(),
+        });
+    }
+    let default =
+        |first: f64, rest: f64| (0..k).map(|i| if i == 0 { first } else { rest }).collect::<Vec<_>>();
+    let kp = match stiffness {
+        Some(v) => v.expand("controller.stiffness", k)?,
+        None => default(200.0, 50.0),
+    };
+    let kd = match damping {
+        Some(v) => v.expand("controller.damping", k)?,
+        None => default(10.0, 5.0),
+    };
+    Ok(Tasks::from_reference(model, template, &kp, &kd)?)
+}
+
+/// The model a model-based controller is given: the nominal one (default) or the plant's.
+pub(crate) fn baseline_model(which: &Option<String>, model: &Model) -> ExperimentResult<Model> {
+    match which.as_deref() {
+        None | Some("nominal") => Ok(nominal_model(model)?),
+        Some("exact") => Ok(model.clone()),
+        Some(other) => Err(ExperimentError::Scenario {
+            key: "controller.model".into(),
+            value: format!("\"{other}\""),
+            reason: "expected \"nominal\" or \"exact\"".into(),
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ControllerSpec;
+
+    #[test]
+    fn every_registered_kind_parses_and_is_documented() {
+        let docs = include_str!("../../../../docs/scenarios.md");
+        for kind in ControllerSpec::KINDS {
+            let extra = if *kind == "pd" { "\nkp = 1.0\nkd = 1.0" } else { "" };
+            let text = format!("kind = \"{kind}\"{extra}");
+            let spec: ControllerSpec = toml::from_str(&text).unwrap_or_else(|e| panic!("{kind}: {e}"));
+            assert_eq!(spec.kind(), *kind);
+            // The controllers' table of docs/scenarios.md names each kind in its first column.
+            let documented = docs.lines().any(|l| {
+                l.starts_with("| `") && l.split('|').nth(1).is_some_and(|c| c.contains(&format!("`{kind}`")))
+            });
+            assert!(documented, "controller kind `{kind}` is not in docs/scenarios.md's table");
+        }
+        let err = toml::from_str::<ControllerSpec>("kind = \"lqr_magic\"").unwrap_err().to_string();
+        assert!(err.contains("unknown variant `lqr_magic`"), "{err}");
+        let err = toml::from_str::<ControllerSpec>("kind = \"ibs\"\nki = 1.0").unwrap_err().to_string();
+        assert!(err.contains("unknown field `ki`"), "{err}");
+    }
+}

@@ -1,0 +1,195 @@
+//! The predictive controllers: IMPC (Ch. 3) and HIMPC/HIQP (Ch. 4). Omitted parameters take the
+//! dissertation's values; the state and torque limits are the scenario's `[limits]`.
+
+use super::{g_bar, inverse, m_bar_ch4, or_default, task_hierarchy, BuildContext, ControllerSection};
+use crate::error::{ExperimentError, ExperimentResult};
+use crate::scenario::ScalarOrVec;
+use serde::{Deserialize, Serialize};
+use tdectl_control::himpc::{Himpc, HimpcConfig};
+use tdectl_control::impc::{Impc, ImpcConfig, SoftConstraints};
+use tdectl_control::Controller;
+
+/// `kind = "impc"`: IMPC (3.2)–(3.10), Sec. 3.4.1 values.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImpcSpec {
+    /// ḡ = M̄⁻¹.
+    #[serde(default)]
+    pub g_bar: Option<ScalarOrVec>,
+    /// Prediction horizon N (15).
+    #[serde(default)]
+    pub horizon: Option<usize>,
+    /// Q diagonal: 4 block weights for (q, q̇, q(k−1), q̇(k−1)) ([500, 10, 50, 1]) or 4n
+    /// entries in that order.
+    #[serde(default)]
+    pub state_weight: Option<Vec<f64>>,
+    /// R diagonal (5).
+    #[serde(default)]
+    pub input_weight: Option<ScalarOrVec>,
+    /// Exact-penalty weight ρ of the softened state constraints (1e6).
+    #[serde(default)]
+    pub soft_penalty: Option<f64>,
+    /// Quadratic slack weight w (1e6).
+    #[serde(default)]
+    pub soft_weight: Option<f64>,
+    /// QP iteration cap per step (500).
+    #[serde(default)]
+    pub max_iterations: Option<usize>,
+    /// One QP per joint (true, exact for diagonal ḡ, Q, R) or one dense QP for all (false).
+    #[serde(default)]
+    pub split_joints: Option<bool>,
+}
+
+impl ImpcSpec {
+    /// Q's diagonal: 4 block weights expanded per joint, or all 4n entries.
+    fn state_weight(&self, n: usize) -> ExperimentResult<Vec<f64>> {
+        match &self.state_weight {
+            None => Ok(ImpcConfig::block_weights(&[500.0, 10.0, 50.0, 1.0], n)),
+            Some(w) if w.len() == 4 => Ok(ImpcConfig::block_weights(&[w[0], w[1], w[2], w[3]], n)),
+            Some(w) if w.len() == 4 * n => Ok(w.clone()),
+            Some(w) => Err(ExperimentError::Scenario {
+                key: "controller.state_weight".into(),
+                value: format!("{w:?}"),
+                reason: format!("needs 4 block weights or {} entries (4 per joint)", 4 * n),
+            }),
+        }
+    }
+}
+
+impl ControllerSection for ImpcSpec {
+    fn build(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
+        let (s, n) = (c.scenario, c.nv());
+        let d =
+            ImpcConfig::dissertation(s.sample_time, c.torque_limit(), c.limits.0.clone(), c.limits.1.clone());
+        let state_weight = self.state_weight(n)?;
+        let qp = tdectl_qp::Settings { max_iterations: self.max_iterations.unwrap_or(500), ..d.qp };
+        Ok(Box::new(Impc::new(ImpcConfig {
+            g_bar: g_bar(&self.g_bar, s, n)?,
+            horizon: self.horizon.unwrap_or(d.horizon),
+            state_weight,
+            input_weight: or_default(&self.input_weight, "controller.input_weight", n, &[5.0])?,
+            soft: SoftConstraints {
+                penalty: self.soft_penalty.unwrap_or(d.soft.penalty),
+                weight: self.soft_weight.unwrap_or(d.soft.weight),
+            },
+            qp,
+            split_joints: self.split_joints.unwrap_or(d.split_joints),
+            ..d
+        })?))
+    }
+
+    fn tde_m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
+        Ok(inverse(g_bar(&self.g_bar, c.scenario, c.nv())?))
+    }
+}
+
+/// Parameters of HIMPC/HIQP (omitted: Sec. 4.5.1 / 4.6.1 values).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HimpcSpec {
+    /// M̄ diagonal (planar3: 0.033 per joint, Sec. 4.5.1; iiwa14: Sec. 4.6.1's).
+    #[serde(default)]
+    pub m_bar: Option<ScalarOrVec>,
+    /// Prediction horizon N (5; `hiqp`: 1).
+    #[serde(default)]
+    pub horizon: Option<usize>,
+    /// Qᵢ weight per level, or one for all (200).
+    #[serde(default)]
+    pub task_weight: Option<ScalarOrVec>,
+    /// Rᵢ weight per level, or one for all (10).
+    #[serde(default)]
+    pub input_weight: Option<ScalarOrVec>,
+    /// K_P per task in the reference's task order, or one for all (Tables 4.1/4.5: 200 for the
+    /// first task, 50 for the others).
+    #[serde(default)]
+    pub stiffness: Option<ScalarOrVec>,
+    /// K_V per task (10 for the first, 5 for the others).
+    #[serde(default)]
+    pub damping: Option<ScalarOrVec>,
+    /// Exact-penalty weight ρ of softened state limits (1e6).
+    #[serde(default)]
+    pub soft_penalty: Option<f64>,
+    /// Quadratic slack weight w (1e6).
+    #[serde(default)]
+    pub soft_weight: Option<f64>,
+    /// QP iteration cap per level (500).
+    #[serde(default)]
+    pub max_iterations: Option<usize>,
+    /// Not in the dissertation: K_V of an extra lowest level damping every joint (off).
+    #[serde(default)]
+    pub null_damping: Option<f64>,
+}
+
+impl HimpcSpec {
+    /// HIMPC, or HIQP (N = 1) when `hiqp`.
+    fn build_as(&self, c: &BuildContext, hiqp: bool) -> ExperimentResult<Box<dyn Controller>> {
+        let (s, n) = (c.scenario, c.nv());
+        let tasks = task_hierarchy(c.model, c.template, &self.stiffness, &self.damping)?;
+        let r = tasks.levels();
+        let m_bar = m_bar_ch4(&self.m_bar, s, n)?;
+        let (pos, vel) = (c.limits.0.clone(), c.limits.1.clone());
+        let mut d = HimpcConfig::dissertation(tasks, m_bar, s.sample_time, c.torque_limit(), pos, vel);
+        if hiqp {
+            d = d.hiqp();
+        }
+        let per_level = |v: &Option<ScalarOrVec>, key: &str, default: f64| match v {
+            Some(v) => v.expand(key, r),
+            None => Ok(vec![default; r]),
+        };
+        let cfg = HimpcConfig {
+            horizon: self.horizon.unwrap_or(d.horizon),
+            task_weight: per_level(&self.task_weight, "controller.task_weight", 200.0)?,
+            input_weight: per_level(&self.input_weight, "controller.input_weight", 10.0)?,
+            soft: SoftConstraints {
+                penalty: self.soft_penalty.unwrap_or(d.soft.penalty),
+                weight: self.soft_weight.unwrap_or(d.soft.weight),
+            },
+            qp: tdectl_qp::Settings { max_iterations: self.max_iterations.unwrap_or(500), ..d.qp },
+            null_damping: self.null_damping,
+            ..d
+        };
+        Ok(Box::new(Himpc::new(cfg)?))
+    }
+
+    fn m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
+        Ok(Some(m_bar_ch4(&self.m_bar, c.scenario, c.nv())?))
+    }
+}
+
+/// `kind = "himpc"`: HIMPC (4.28)–(4.34) on the reference's task hierarchy.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(transparent)]
+pub struct HimpcKind(pub HimpcSpec);
+
+impl ControllerSection for HimpcKind {
+    fn build(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
+        self.0.build_as(c, false)
+    }
+
+    fn tde_m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
+        self.0.m_bar(c)
+    }
+
+    fn task_gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
+        (self.0.stiffness.clone(), self.0.damping.clone())
+    }
+}
+
+/// `kind = "hiqp"`: HIMPC with N = 1 (Sec. 4.5.2).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(transparent)]
+pub struct HiqpKind(pub HimpcSpec);
+
+impl ControllerSection for HiqpKind {
+    fn build(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
+        self.0.build_as(c, true)
+    }
+
+    fn tde_m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
+        self.0.m_bar(c)
+    }
+
+    fn task_gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
+        (self.0.stiffness.clone(), self.0.damping.clone())
+    }
+}

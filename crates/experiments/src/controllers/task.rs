@@ -1,0 +1,121 @@
+//! The task-space baselines of Chapter 4: OSF, TDEOSF and HQP. Omitted parameters take their
+//! defaults; the torque limits are the scenario's `[limits]`.
+
+use super::{baseline_model, m_bar_ch4, task_hierarchy, BuildContext, ControllerSection};
+use crate::error::ExperimentResult;
+use crate::scenario::ScalarOrVec;
+use serde::{Deserialize, Serialize};
+use tdectl_control::hqp::{Hqp, HqpConfig};
+use tdectl_control::osf::{Osf, OsfConfig};
+use tdectl_control::task::Tasks;
+use tdectl_control::tdeosf::{Tdeosf, TdeosfConfig};
+use tdectl_control::Controller;
+
+/// Parameters of the task-space baselines OSF, TDEOSF, HQP (omitted: their defaults).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskBaselineSpec {
+    /// K_P per task (Tables 4.1 / 4.5: 200 for the first task, 50 for the others).
+    #[serde(default)]
+    pub stiffness: Option<ScalarOrVec>,
+    /// K_V per task (10, then 5).
+    #[serde(default)]
+    pub damping: Option<ScalarOrVec>,
+    /// TDEOSF's M̄ (the dissertation's, as for HIMPC).
+    #[serde(default)]
+    pub m_bar: Option<ScalarOrVec>,
+    /// Relative eigenvalue floor below which an inverted matrix counts as singular (1e-4).
+    #[serde(default)]
+    pub singular_tolerance: Option<f64>,
+    /// OSF/TDEOSF joint damping in the remaining null space, 1/s (10).
+    #[serde(default)]
+    pub null_damping: Option<f64>,
+    /// HQP's ε (1e-6).
+    #[serde(default)]
+    pub regularization: Option<f64>,
+    /// `"nominal"` (the identified model of docs/ARCHITECTURE.md, default) or `"exact"` for OSF
+    /// and HQP.
+    #[serde(default)]
+    pub model: Option<String>,
+}
+
+impl TaskBaselineSpec {
+    fn tasks(&self, c: &BuildContext) -> ExperimentResult<Tasks> {
+        task_hierarchy(c.model, c.template, &self.stiffness, &self.damping)
+    }
+
+    fn gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
+        (self.stiffness.clone(), self.damping.clone())
+    }
+}
+
+/// `kind = "osf"`.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(transparent)]
+pub struct OsfKind(pub TaskBaselineSpec);
+
+impl ControllerSection for OsfKind {
+    fn build(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
+        let spec = &self.0;
+        let d = OsfConfig::new(spec.tasks(c)?, c.torque_limit());
+        let cfg = OsfConfig {
+            singular_tolerance: spec.singular_tolerance.unwrap_or(d.singular_tolerance),
+            null_damping: spec.null_damping.unwrap_or(d.null_damping),
+            ..d
+        };
+        Ok(Box::new(Osf::new(baseline_model(&spec.model, c.model)?, cfg)?))
+    }
+
+    fn task_gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
+        self.0.gains()
+    }
+}
+
+/// `kind = "tdeosf"`.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(transparent)]
+pub struct TdeosfKind(pub TaskBaselineSpec);
+
+impl ControllerSection for TdeosfKind {
+    fn build(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
+        let spec = &self.0;
+        let tasks = spec.tasks(c)?;
+        let d = TdeosfConfig::new(tasks, m_bar_ch4(&spec.m_bar, c.scenario, c.nv())?, c.torque_limit());
+        let cfg = TdeosfConfig {
+            singular_tolerance: spec.singular_tolerance.unwrap_or(d.singular_tolerance),
+            null_damping: spec.null_damping.unwrap_or(d.null_damping),
+            ..d
+        };
+        Ok(Box::new(Tdeosf::new(cfg)?))
+    }
+
+    fn tde_m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
+        Ok(Some(m_bar_ch4(&self.0.m_bar, c.scenario, c.nv())?))
+    }
+
+    fn task_gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
+        self.0.gains()
+    }
+}
+
+/// `kind = "hqp"`.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(transparent)]
+pub struct HqpKind(pub TaskBaselineSpec);
+
+impl ControllerSection for HqpKind {
+    fn build(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
+        let spec = &self.0;
+        let d = HqpConfig::new(spec.tasks(c)?, c.torque_limit());
+        let cfg = HqpConfig {
+            singular_tolerance: spec.singular_tolerance.unwrap_or(d.singular_tolerance),
+            regularization: spec.regularization.unwrap_or(d.regularization),
+            ..d
+        };
+        Ok(Box::new(Hqp::new(baseline_model(&spec.model, c.model)?, cfg)?))
+    }
+
+    fn task_gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
+        self.0.gains()
+    }
+}

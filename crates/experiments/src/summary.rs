@@ -1,0 +1,111 @@
+//! What a run reports: `summary.json`.
+
+use crate::health::Warning;
+use crate::metrics::{QpStats, StepTimes, Violation};
+use serde::Serialize;
+
+/// Violations per limit kind.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct Violations {
+    /// Joint position limits (true state).
+    pub position: Violation,
+    /// Joint velocity limits (true state).
+    pub velocity: Violation,
+    /// Torque limits (the controller's command).
+    pub torque: Violation,
+}
+
+/// Average costs.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct Costs {
+    /// (3.63) for a joint-space reference.
+    pub joint: Option<f64>,
+    /// Its input term ‖Δτ‖²_R alone (the rest is the tracking term ‖E‖²_Q).
+    pub joint_input: Option<f64>,
+    /// (4.36) per task, in priority order, for a task-space reference.
+    pub tasks: Vec<(String, f64)>,
+}
+
+/// What `summary.json` holds.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Controller name.
+    pub controller: String,
+    /// Robot name.
+    pub robot: String,
+    /// `ok`, `limits_violated` (an ok run whose true state left a position or velocity limit
+    /// beyond the `[health]` tolerance), `diverged`, or `failed: <why>`.
+    pub status: String,
+    /// Why it diverged, which limit was violated, or when it failed.
+    pub status_detail: Option<String>,
+    /// Simulated time reached, s.
+    pub simulated_time: f64,
+    /// Sampling period, s.
+    pub sample_time: f64,
+    /// Tracked coordinates (joints `q0…`, or task coordinates `ee.x`…).
+    pub coordinates: Vec<String>,
+    /// Unit of each coordinate (`rad` or `m`).
+    pub units: Vec<String>,
+    /// RMS tracking error from the measurements (what the dissertation reports), per coordinate.
+    pub rms: Vec<f64>,
+    /// Max |error| from the measurements.
+    pub max_abs: Vec<f64>,
+    /// RMS tracking error of the true state.
+    pub rms_true: Vec<f64>,
+    /// Max |error| of the true state.
+    pub max_abs_true: Vec<f64>,
+    /// Average costs.
+    pub cost: Costs,
+    /// Constraint violations.
+    pub violations: Violations,
+    /// Smoothness of the command: RMS of τ(k) − τ(k−1) per joint, N·m.
+    pub delta_tau_rms: Vec<f64>,
+    /// Controller time per step, µs.
+    pub step_time_us: StepTimes,
+    /// For controllers that solve QPs (diagnostics `qp_mode`, `qp_iterations`): iterations,
+    /// softened and fallback steps.
+    pub qp: Option<QpStats>,
+    /// The injected faults.
+    pub faults: Vec<String>,
+    /// What the watchdog did (when the scenario has one).
+    pub watchdog: Option<WatchdogStats>,
+    /// Largest |τ command| / limit over the run (≤ 1 for every controller).
+    pub max_torque_ratio: f64,
+    /// Every torque command was finite.
+    pub torque_finite: bool,
+    /// Wall time of the closed loop, s.
+    pub wall_time_s: f64,
+    /// What the health checks found below a change of status (docs/scenarios.md, `[health]`).
+    pub warnings: Vec<Warning>,
+}
+
+impl Summary {
+    /// The closed loop ran to the end (status `ok` or `limits_violated`), as opposed to having
+    /// diverged or failed.
+    pub fn ran_to_end(&self) -> bool {
+        self.status == "ok" || self.status == "limits_violated"
+    }
+
+    /// It diverged or failed.
+    pub fn stopped(&self) -> bool {
+        !self.ran_to_end()
+    }
+}
+
+/// The watchdog's periods.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct WatchdogStats {
+    /// Periods in which the controller failed (error or non-finite torque) and the safe action
+    /// was commanded.
+    pub failed_periods: usize,
+    /// Periods over the deadline.
+    pub overrun_periods: usize,
+    /// First such period, s.
+    pub first_at: Option<f64>,
+    /// The controller's first error.
+    pub first_error: Option<String>,
+    /// Periods in which an injected fault acted.
+    pub fault_periods: usize,
+}
