@@ -179,180 +179,21 @@ impl Model {
 
     /// Build from a parsed URDF: check the tree, merge fixed joints, order the joints.
     pub fn from_urdf(robot: &UrdfRobot) -> Result<Self> {
+        let tree = LinkTree::new(robot)?;
+        let root = tree.root(robot)?;
+        let order = tree.breadth_first(robot, root)?;
+        let (body_of_joint, nb) = movable_bodies(robot);
+        let bodies = Bodies::build(robot, &tree, &order, &body_of_joint, nb);
+        let mut joints = bodies.joints;
+        merge_link_inertias(robot, &bodies.link_body, &bodies.link_place, &mut joints);
+        add_rotor_inertias(robot, &body_of_joint, &mut joints)?;
+
         let nl = robot.links.len();
-        let link_index = |name: &str, joint: &urdf::UrdfJoint, role: &str| {
-            robot.links.iter().position(|l| l.name == name).ok_or_else(|| ModelError::Urdf {
-                element: format!("joint '{}' <{role} link=\"{name}\">", joint.name),
-                line: joint.line,
-                reason: "no link of that name".into(),
-            })
-        };
-        // Per joint: parent and child link indices.
-        let mut joint_links = Vec::with_capacity(robot.joints.len());
-        for j in &robot.joints {
-            joint_links.push((link_index(&j.parent, j, "parent")?, link_index(&j.child, j, "child")?));
-        }
-        // parent_joint[link] = index into robot.joints of the joint whose child is the link.
-        let mut parent_joint: Vec<Option<usize>> = vec![None; nl];
-        let mut children: Vec<Vec<usize>> = vec![Vec::new(); nl];
-        for (k, (j, &(p, c))) in robot.joints.iter().zip(&joint_links).enumerate() {
-            if let Some(other) = parent_joint[c] {
-                return Err(ModelError::Urdf {
-                    element: format!("link '{}'", j.child),
-                    line: robot.links[c].line,
-                    reason: format!(
-                        "it is the child of two joints, '{}' and '{}'",
-                        robot.joints[other].name, j.name
-                    ),
-                });
-            }
-            parent_joint[c] = Some(k);
-            children[p].push(k);
-        }
-        let roots: Vec<usize> = (0..nl).filter(|&l| parent_joint[l].is_none()).collect();
-        if roots.len() != 1 {
-            let names: Vec<&str> = roots.iter().map(|&l| robot.links[l].name.as_str()).collect();
-            return Err(ModelError::Urdf {
-                element: format!("robot '{}'", robot.name),
-                line: 0,
-                reason: if nl == 0 {
-                    "no links".into()
-                } else if roots.is_empty() {
-                    // Every link has a parent joint: walk up from a link until one repeats; the
-                    // joints walked since its first visit form the cycle.
-                    let mut walked: Vec<(usize, usize)> = Vec::new();
-                    let mut l = 0;
-                    while let Some(k) = parent_joint[l].filter(|_| walked.iter().all(|&(s, _)| s != l)) {
-                        walked.push((l, k));
-                        l = joint_links[k].0;
-                    }
-                    let start = walked.iter().position(|&(s, _)| s == l).unwrap_or(0);
-                    let cycle: Vec<&str> =
-                        walked[start..].iter().rev().map(|&(_, k)| robot.joints[k].name.as_str()).collect();
-                    format!("no root link: the joints {} form a cycle", cycle.join(", "))
-                } else {
-                    format!("several root links ({}): the links must form one tree", names.join(", "))
-                },
-            });
-        }
-        let root = roots[0];
-
-        // Breadth-first from the root: a topological order of links.
-        let mut order = vec![root];
-        let mut head = 0;
-        while head < order.len() {
-            let l = order[head];
-            head += 1;
-            order.extend(children[l].iter().map(|&k| joint_links[k].1));
-        }
-        if order.len() != nl {
-            let stray: Vec<&str> =
-                (0..nl).filter(|l| !order.contains(l)).map(|l| robot.links[l].name.as_str()).collect();
-            return Err(ModelError::Urdf {
-                element: format!("links {}", stray.join(", ")),
-                line: 0,
-                reason: "joint cycle: these links are not reachable from the root link".into(),
-            });
-        }
-
-        // Body index of each movable joint = its rank among movable joints in document order.
-        let mut body_of_joint: Vec<Option<usize>> = vec![None; robot.joints.len()];
-        let mut nb = 0;
-        for (k, j) in robot.joints.iter().enumerate() {
-            if j.kind != UrdfJointKind::Fixed {
-                body_of_joint[k] = Some(nb);
-                nb += 1;
-            }
-        }
-
-        // For each link: the body it moves with and its placement in that body's frame.
-        let mut link_body: Vec<Option<usize>> = vec![None; nl];
-        let mut link_place: Vec<Placement> = vec![Placement::identity(); nl];
-        let mut joints: Vec<Option<Joint>> = vec![None; nb];
-        let mut topo = Vec::with_capacity(nb);
-        for &l in &order[1..] {
-            let k = parent_joint[l].expect("non-root link has a parent joint");
-            let j = &robot.joints[k];
-            let p = joint_links[k].0;
-            let in_parent_body = link_place[p].compose(&j.origin);
-            match body_of_joint[k] {
-                None => {
-                    link_body[l] = link_body[p];
-                    link_place[l] = in_parent_body;
-                }
-                Some(b) => {
-                    link_body[l] = Some(b);
-                    link_place[l] = Placement::identity();
-                    topo.push(b);
-                    let kind = match j.kind {
-                        UrdfJointKind::Revolute => JointKind::Revolute,
-                        UrdfJointKind::Continuous => JointKind::Continuous,
-                        UrdfJointKind::Prismatic => JointKind::Prismatic,
-                        UrdfJointKind::Fixed => unreachable!(),
-                    };
-                    let subspace = match kind {
-                        JointKind::Prismatic => Motion { linear: j.axis, angular: Vec3::zeros() },
-                        _ => Motion { linear: Vec3::zeros(), angular: j.axis },
-                    };
-                    joints[b] = Some(Joint {
-                        name: j.name.clone(),
-                        kind,
-                        parent: link_body[p],
-                        placement: in_parent_body,
-                        axis: j.axis,
-                        subspace,
-                        urdf_inertia: Inertia::zero(),
-                        armature: 0.0,
-                        limits: JointLimits {
-                            lower: j.limits.lower,
-                            upper: j.limits.upper,
-                            velocity: j.limits.velocity,
-                            effort: j.limits.effort,
-                        },
-                        damping: j.damping,
-                        friction: j.friction,
-                    });
-                }
-            }
-        }
-        let mut joints: Vec<Joint> = joints.into_iter().map(|j| j.expect("every body built")).collect();
-
-        // Merge each link's inertia into its body.
-        for l in 0..nl {
-            if let (Some(b), Some(inertial)) = (link_body[l], &robot.links[l].inertial) {
-                let local = Inertia::from_com(
-                    inertial.mass,
-                    inertial.origin.translation,
-                    inertial.origin.rotation * inertial.inertia * inertial.origin.rotation.transpose(),
-                );
-                joints[b].urdf_inertia += link_place[l].act_inertia(&local);
-            }
-        }
-        for (jn, value) in &robot.armature {
-            let Some(k) = robot.joints.iter().position(|j| &j.name == jn) else {
-                return Err(ModelError::Urdf {
-                    element: format!("transmission for joint '{jn}'"),
-                    line: 0,
-                    reason: "no joint of that name".into(),
-                });
-            };
-            match body_of_joint[k] {
-                Some(b) => joints[b].armature += value,
-                None => {
-                    return Err(ModelError::Urdf {
-                        element: format!("transmission for joint '{jn}'"),
-                        line: robot.joints[k].line,
-                        reason: "a rotor inertia on a fixed joint".into(),
-                    })
-                }
-            }
-        }
-
         let frames = (0..nl)
             .map(|l| Frame {
                 name: robot.links[l].name.clone(),
-                body: link_body[l],
-                placement: link_place[l],
+                body: bodies.link_body[l],
+                placement: bodies.link_place[l],
             })
             .collect();
         let inertias: Vec<Inertia> = joints.iter().map(|j| j.urdf_inertia).collect();
@@ -361,7 +202,7 @@ impl Model {
             joints,
             inertia_matrices: inertias.iter().map(Inertia::to_matrix).collect(),
             inertias,
-            topo,
+            topo: bodies.topo,
             frames,
             gravity: Vec3::new(0.0, 0.0, -9.81),
             payloads: Vec::with_capacity(PAYLOAD_SLOTS),
@@ -611,4 +452,254 @@ impl Model {
         self.inertias[body] = total;
         self.inertia_matrices[body] = total.to_matrix();
     }
+}
+
+/// The URDF's links and joints as a graph: which links each joint connects, which joint each link
+/// hangs from, which joints leave each link. Checks that every joint names existing links and
+/// that no link is the child of two joints.
+struct LinkTree {
+    /// Per joint: parent and child link indices.
+    joint_links: Vec<(usize, usize)>,
+    /// parent_joint[link] = index into robot.joints of the joint whose child is the link.
+    parent_joint: Vec<Option<usize>>,
+    /// children[link] = indices into robot.joints of the joints whose parent is the link.
+    children: Vec<Vec<usize>>,
+}
+
+impl LinkTree {
+    fn new(robot: &UrdfRobot) -> Result<Self> {
+        let nl = robot.links.len();
+        let link_index = |name: &str, joint: &urdf::UrdfJoint, role: &str| {
+            robot.links.iter().position(|l| l.name == name).ok_or_else(|| ModelError::Urdf {
+                element: format!("joint '{}' <{role} link=\"{name}\">", joint.name),
+                line: joint.line,
+                reason: "no link of that name".into(),
+            })
+        };
+        let mut joint_links = Vec::with_capacity(robot.joints.len());
+        for j in &robot.joints {
+            joint_links.push((link_index(&j.parent, j, "parent")?, link_index(&j.child, j, "child")?));
+        }
+        let mut parent_joint: Vec<Option<usize>> = vec![None; nl];
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); nl];
+        for (k, (j, &(p, c))) in robot.joints.iter().zip(&joint_links).enumerate() {
+            if let Some(other) = parent_joint[c] {
+                return Err(ModelError::Urdf {
+                    element: format!("link '{}'", j.child),
+                    line: robot.links[c].line,
+                    reason: format!(
+                        "it is the child of two joints, '{}' and '{}'",
+                        robot.joints[other].name, j.name
+                    ),
+                });
+            }
+            parent_joint[c] = Some(k);
+            children[p].push(k);
+        }
+        Ok(Self { joint_links, parent_joint, children })
+    }
+
+    /// The one link without a parent joint; an error naming the roots, or the cycle, otherwise.
+    fn root(&self, robot: &UrdfRobot) -> Result<usize> {
+        let nl = robot.links.len();
+        let roots: Vec<usize> = (0..nl).filter(|&l| self.parent_joint[l].is_none()).collect();
+        if roots.len() != 1 {
+            let names: Vec<&str> = roots.iter().map(|&l| robot.links[l].name.as_str()).collect();
+            return Err(ModelError::Urdf {
+                element: format!("robot '{}'", robot.name),
+                line: 0,
+                reason: if nl == 0 {
+                    "no links".into()
+                } else if roots.is_empty() {
+                    self.cycle_message(robot)
+                } else {
+                    format!("several root links ({}): the links must form one tree", names.join(", "))
+                },
+            });
+        }
+        Ok(roots[0])
+    }
+
+    /// When every link has a parent joint: walk up from a link until one repeats; the joints
+    /// walked since its first visit form the cycle.
+    fn cycle_message(&self, robot: &UrdfRobot) -> String {
+        let mut walked: Vec<(usize, usize)> = Vec::new();
+        let mut l = 0;
+        while let Some(k) = self.parent_joint[l].filter(|_| walked.iter().all(|&(s, _)| s != l)) {
+            walked.push((l, k));
+            l = self.joint_links[k].0;
+        }
+        let start = walked.iter().position(|&(s, _)| s == l).unwrap_or(0);
+        let cycle: Vec<&str> =
+            walked[start..].iter().rev().map(|&(_, k)| robot.joints[k].name.as_str()).collect();
+        format!("no root link: the joints {} form a cycle", cycle.join(", "))
+    }
+
+    /// Breadth-first from the root: a topological order of links; an error naming the links not
+    /// reached.
+    fn breadth_first(&self, robot: &UrdfRobot, root: usize) -> Result<Vec<usize>> {
+        let nl = robot.links.len();
+        let mut order = vec![root];
+        let mut head = 0;
+        while head < order.len() {
+            let l = order[head];
+            head += 1;
+            order.extend(self.children[l].iter().map(|&k| self.joint_links[k].1));
+        }
+        if order.len() != nl {
+            let stray: Vec<&str> =
+                (0..nl).filter(|l| !order.contains(l)).map(|l| robot.links[l].name.as_str()).collect();
+            return Err(ModelError::Urdf {
+                element: format!("links {}", stray.join(", ")),
+                line: 0,
+                reason: "joint cycle: these links are not reachable from the root link".into(),
+            });
+        }
+        Ok(order)
+    }
+}
+
+/// Body index of each movable joint = its rank among movable joints in document order (`None`
+/// for a fixed joint), and the number of bodies.
+fn movable_bodies(robot: &UrdfRobot) -> (Vec<Option<usize>>, usize) {
+    let mut body_of_joint: Vec<Option<usize>> = vec![None; robot.joints.len()];
+    let mut nb = 0;
+    for (k, j) in robot.joints.iter().enumerate() {
+        if j.kind != UrdfJointKind::Fixed {
+            body_of_joint[k] = Some(nb);
+            nb += 1;
+        }
+    }
+    (body_of_joint, nb)
+}
+
+/// The moving bodies and where every link sits on them.
+struct Bodies {
+    /// The body each link moves with (`None`: the base).
+    link_body: Vec<Option<usize>>,
+    /// Each link's placement in its body's frame.
+    link_place: Vec<Placement>,
+    /// The movable joints by body index, inertia and armature not yet added.
+    joints: Vec<Joint>,
+    /// Body processing order, parents before children.
+    topo: Vec<usize>,
+}
+
+impl Bodies {
+    /// Walk the links in topological `order`: a fixed joint's child joins its parent's body at the
+    /// composed placement, a movable joint's child starts a body.
+    fn build(
+        robot: &UrdfRobot,
+        tree: &LinkTree,
+        order: &[usize],
+        body_of_joint: &[Option<usize>],
+        nb: usize,
+    ) -> Self {
+        let nl = robot.links.len();
+        let mut link_body: Vec<Option<usize>> = vec![None; nl];
+        let mut link_place: Vec<Placement> = vec![Placement::identity(); nl];
+        let mut joints: Vec<Option<Joint>> = vec![None; nb];
+        let mut topo = Vec::with_capacity(nb);
+        for &l in &order[1..] {
+            let k = tree.parent_joint[l].expect("non-root link has a parent joint");
+            let j = &robot.joints[k];
+            let p = tree.joint_links[k].0;
+            let in_parent_body = link_place[p].compose(&j.origin);
+            match body_of_joint[k] {
+                None => {
+                    link_body[l] = link_body[p];
+                    link_place[l] = in_parent_body;
+                }
+                Some(b) => {
+                    link_body[l] = Some(b);
+                    link_place[l] = Placement::identity();
+                    topo.push(b);
+                    joints[b] = Some(movable_joint(j, link_body[p], in_parent_body));
+                }
+            }
+        }
+        let joints = joints.into_iter().map(|j| j.expect("every body built")).collect();
+        Self { link_body, link_place, joints, topo }
+    }
+}
+
+/// The model's joint for a movable URDF joint `j` hanging from body `parent` at `placement`
+/// (its parent body's frame); inertia and armature zero until merged.
+fn movable_joint(j: &urdf::UrdfJoint, parent: Option<usize>, placement: Placement) -> Joint {
+    let kind = match j.kind {
+        UrdfJointKind::Revolute => JointKind::Revolute,
+        UrdfJointKind::Continuous => JointKind::Continuous,
+        UrdfJointKind::Prismatic => JointKind::Prismatic,
+        UrdfJointKind::Fixed => unreachable!(),
+    };
+    let subspace = match kind {
+        JointKind::Prismatic => Motion { linear: j.axis, angular: Vec3::zeros() },
+        _ => Motion { linear: Vec3::zeros(), angular: j.axis },
+    };
+    Joint {
+        name: j.name.clone(),
+        kind,
+        parent,
+        placement,
+        axis: j.axis,
+        subspace,
+        urdf_inertia: Inertia::zero(),
+        armature: 0.0,
+        limits: JointLimits {
+            lower: j.limits.lower,
+            upper: j.limits.upper,
+            velocity: j.limits.velocity,
+            effort: j.limits.effort,
+        },
+        damping: j.damping,
+        friction: j.friction,
+    }
+}
+
+/// Merge each link's inertia into its body, moved to the body frame.
+fn merge_link_inertias(
+    robot: &UrdfRobot,
+    link_body: &[Option<usize>],
+    link_place: &[Placement],
+    joints: &mut [Joint],
+) {
+    for l in 0..robot.links.len() {
+        if let (Some(b), Some(inertial)) = (link_body[l], &robot.links[l].inertial) {
+            let local = Inertia::from_com(
+                inertial.mass,
+                inertial.origin.translation,
+                inertial.origin.rotation * inertial.inertia * inertial.origin.rotation.transpose(),
+            );
+            joints[b].urdf_inertia += link_place[l].act_inertia(&local);
+        }
+    }
+}
+
+/// Add the transmissions' rotor inertias to their joints' armature; errors for an unknown or a
+/// fixed joint.
+fn add_rotor_inertias(
+    robot: &UrdfRobot,
+    body_of_joint: &[Option<usize>],
+    joints: &mut [Joint],
+) -> Result<()> {
+    for (jn, value) in &robot.armature {
+        let Some(k) = robot.joints.iter().position(|j| &j.name == jn) else {
+            return Err(ModelError::Urdf {
+                element: format!("transmission for joint '{jn}'"),
+                line: 0,
+                reason: "no joint of that name".into(),
+            });
+        };
+        match body_of_joint[k] {
+            Some(b) => joints[b].armature += value,
+            None => {
+                return Err(ModelError::Urdf {
+                    element: format!("transmission for joint '{jn}'"),
+                    line: robot.joints[k].line,
+                    reason: "a rotor inertia on a fixed joint".into(),
+                })
+            }
+        }
+    }
+    Ok(())
 }
