@@ -237,9 +237,36 @@ impl<'a, 'i> Ctx<'a, 'i> {
     fn joint(&self, node: Node) -> Result<UrdfJoint> {
         let name = self.name(node, "joint")?;
         let what = format!("joint '{name}'");
+        let (ty, kind) = self.joint_kind(node, &what)?;
+        let parent = self.link_ref(node, &what, "parent")?;
+        let child_link = self.link_ref(node, &what, "child")?;
+        let origin = self.origin(node, &what)?;
+        let axis = self.axis(node, &what, kind)?;
+        let limits = self.limits(node, &what, ty, kind)?;
+        let (damping, friction) = self.dynamics(node, &what)?;
+        if let Some(m) = child(node, "mimic") {
+            return Err(self.err(m, format!("{what} <mimic>"), "mimic joints are not supported"));
+        }
+        Ok(UrdfJoint {
+            name,
+            kind,
+            origin,
+            parent,
+            child: child_link,
+            axis,
+            limits,
+            damping,
+            friction,
+            line: line_of(self.doc, node),
+        })
+    }
+
+    /// The joint's `type` attribute as written, and its kind; floating and planar joints are
+    /// refused.
+    fn joint_kind<'n>(&self, node: Node<'n, '_>, what: &str) -> Result<(&'n str, UrdfJointKind)> {
         let ty = node
             .attribute("type")
-            .ok_or_else(|| self.err(node, what.clone(), "attribute 'type' is required"))?;
+            .ok_or_else(|| self.err(node, what.to_string(), "attribute 'type' is required"))?;
         let kind = match ty {
             "revolute" => UrdfJointKind::Revolute,
             "continuous" => UrdfJointKind::Continuous,
@@ -260,18 +287,22 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 ))
             }
         };
-        let link_ref = |tag: &str| -> Result<String> {
-            let n =
-                child(node, tag).ok_or_else(|| self.err(node, what.clone(), format!("missing <{tag}>")))?;
-            match n.attribute("link") {
-                Some(l) if !l.is_empty() => Ok(l.to_string()),
-                _ => Err(self.err(n, format!("{what} <{tag}>"), "attribute 'link' is required")),
-            }
-        };
-        let parent = link_ref("parent")?;
-        let child_link = link_ref("child")?;
-        let origin = self.origin(node, &what)?;
-        let axis = match child(node, "axis") {
+        Ok((ty, kind))
+    }
+
+    /// The `link` attribute of the joint's `<parent>` or `<child>` (`tag`).
+    fn link_ref(&self, node: Node, what: &str, tag: &str) -> Result<String> {
+        let n =
+            child(node, tag).ok_or_else(|| self.err(node, what.to_string(), format!("missing <{tag}>")))?;
+        match n.attribute("link") {
+            Some(l) if !l.is_empty() => Ok(l.to_string()),
+            _ => Err(self.err(n, format!("{what} <{tag}>"), "attribute 'link' is required")),
+        }
+    }
+
+    /// The unit `<axis>` (x when absent; a zero axis only on a fixed joint, read as x).
+    fn axis(&self, node: Node, what: &str, kind: UrdfJointKind) -> Result<Vec3> {
+        Ok(match child(node, "axis") {
             None => Vec3::x(),
             Some(a) => {
                 let xyz = self.numbers::<3>(a, &format!("{what} <axis>"), "xyz", None)?;
@@ -290,7 +321,12 @@ impl<'a, 'i> Ctx<'a, 'i> {
                     Vec3::x()
                 }
             }
-        };
+        })
+    }
+
+    /// The `<limit>`: position limits for revolute and prismatic joints (required there),
+    /// velocity and effort for movable ones (0 or absent: unlimited).
+    fn limits(&self, node: Node, what: &str, ty: &str, kind: UrdfJointKind) -> Result<UrdfLimits> {
         let inf = f64::INFINITY;
         let mut limits = UrdfLimits { lower: -inf, upper: inf, velocity: inf, effort: inf };
         match child(node, "limit") {
@@ -326,12 +362,17 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 if matches!(kind, UrdfJointKind::Revolute | UrdfJointKind::Prismatic) {
                     return Err(self.err(
                         node,
-                        what.clone(),
+                        what.to_string(),
                         format!("a {ty} joint needs a <limit> element (URDF specification)"),
                     ));
                 }
             }
         }
+        Ok(limits)
+    }
+
+    /// `<dynamics damping friction>` (0 when absent), both ≥ 0.
+    fn dynamics(&self, node: Node, what: &str) -> Result<(f64, f64)> {
         let (mut damping, mut friction) = (0.0, 0.0);
         if let Some(d) = child(node, "dynamics") {
             let dw = format!("{what} <dynamics>");
@@ -345,21 +386,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
                 ));
             }
         }
-        if let Some(m) = child(node, "mimic") {
-            return Err(self.err(m, format!("{what} <mimic>"), "mimic joints are not supported"));
-        }
-        Ok(UrdfJoint {
-            name,
-            kind,
-            origin,
-            parent,
-            child: child_link,
-            axis,
-            limits,
-            damping,
-            friction,
-            line: line_of(self.doc, node),
-        })
+        Ok((damping, friction))
     }
 
     fn transmission(&self, node: Node, out: &mut Vec<(String, f64)>) -> Result<()> {
