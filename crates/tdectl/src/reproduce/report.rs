@@ -56,6 +56,23 @@ pub(super) struct Section {
     pub(super) failed_runs: Vec<String>,
 }
 
+impl Row {
+    /// A row compared with the dissertation: agrees when `ok`, otherwise differs with the reason
+    /// `why` gives (the data file's analysis).
+    pub(super) fn judged(cells: Vec<String>, ok: bool, why: impl FnOnce() -> String) -> Row {
+        if ok {
+            Row { cells, verdict: Verdict::Agrees, reason: String::new() }
+        } else {
+            Row { cells, verdict: Verdict::Differs, reason: why() }
+        }
+    }
+
+    /// A row of measurements with nothing to compare against.
+    pub(super) fn data(cells: Vec<String>, reason: impl Into<String>) -> Row {
+        Row { cells, verdict: Verdict::Data, reason: reason.into() }
+    }
+}
+
 /// A number for a table: three decimals in [10⁻², 10⁴), otherwise in scientific notation.
 pub(super) fn e(x: f64) -> String {
     if x == 0.0 {
