@@ -218,174 +218,35 @@ impl ClosedLoop<'_> {
     /// Nothing allocates inside the loop except what the observer does.
     pub fn run(&mut self, mut observer: impl FnMut(&StepRecord)) -> SimResult<LoopStatus> {
         self.check()?;
-        let n = self.plant.model().nv();
         let dt = self.settings.dt;
         let steps = (self.settings.duration / dt).round() as usize;
-        let mut sample = self.reference.template();
-        // Predictive controllers get their preview in the sample, refilled every period.
-        let template = self.reference.template();
-        sample.preview = vec![template; self.controller.preview()];
-        let mut external = vec![0.0; n];
-        let mut command = vec![0.0; n];
-        let (mut q_now, mut v_now) = (vec![0.0; n], vec![0.0; n]);
-        let mut diagnostics = vec![0.0; self.controller.diagnostic_names().len()];
-        let mut attached: Vec<Option<PayloadId>> = vec![None; self.payload_events.len()];
-        let mut done = vec![false; self.payload_events.len()];
-        let limits: Vec<(f64, f64, f64)> = self
-            .plant
-            .model()
-            .joints()
-            .iter()
-            .map(|j| (j.limits.lower, j.limits.upper, j.limits.velocity))
-            .collect();
-        let mut delivered = Measurement::zeros(n);
-        let mut last_safe = vec![0.0; n];
-        last_safe.copy_from_slice(self.plant.applied_torque());
-        let mut last_v = vec![0.0; n];
-        let mut failing_since: Option<f64> = None;
-        let mut error_text = String::with_capacity(256);
-        let mut jitter_rng = ChaCha8Rng::seed_from_u64(self.settings.seed ^ 0x6a17);
+        let mut b = self.run_buffers();
         self.controller.reset();
         self.sensors.reset();
         for k in 0..steps {
             let t = k as f64 * dt;
-            for (i, e) in self.payload_events.iter().enumerate() {
-                if !done[i] && e.time <= t + 1e-12 {
-                    done[i] = true;
-                    match &e.action {
-                        PayloadAction::Attach { frame, payload } => {
-                            attached[i] = Some(self.plant.model_mut().attach_payload(*frame, *payload)?);
-                        }
-                        PayloadAction::Drop { event } => {
-                            if let Some(id) = attached[*event].take() {
-                                self.plant.model_mut().detach_payload(id)?;
-                            }
-                        }
-                    }
-                }
+            self.apply_payload_events(t, &mut b.attached, &mut b.done)?;
+            if let Some(diverged) = self.divergence(t, &b.limits) {
+                return Ok(diverged);
             }
-            // Divergence checks on the true state.
-            for (i, &(lo, hi, vmax)) in limits.iter().enumerate() {
-                let (q, v) = (self.plant.q()[i], self.plant.v()[i]);
-                let m = self.settings.position_margin;
-                if q < lo - m || q > hi + m {
-                    return Ok(LoopStatus::Diverged {
-                        time: t,
-                        reason: format!(
-                            "joint {i} at {q:.4} left its limits [{lo:.4}, {hi:.4}] by more than {m}"
-                        ),
-                    });
-                }
-                if v.abs() > self.settings.velocity_factor * vmax {
-                    return Ok(LoopStatus::Diverged {
-                        time: t,
-                        reason: format!(
-                            "joint {i} velocity {v:.4} exceeds {} × its limit {vmax:.4}",
-                            self.settings.velocity_factor
-                        ),
-                    });
-                }
+            let mut fault_active = self.deliver_measurement(k, t, &mut b.delivered)?;
+            if b.delivered.v.iter().all(|x| x.is_finite()) {
+                b.last_v.copy_from_slice(b.delivered.v.as_slice());
             }
-            // Encoder faults act before the sensors (the differentiator sees them).
-            let mut fault_active = false;
-            for j in 0..n {
-                let mut bias = 0.0;
-                for f in self.settings.faults.iter().filter(|f| f.joint == j && f.active(t)) {
-                    if let FaultKind::EncoderBias { magnitude } = f.kind {
-                        bias += magnitude;
-                        fault_active = true;
-                    }
-                }
-                self.sensors.set_bias(j, bias);
-            }
-            let meas = self.sensors.measure(t, self.plant.q(), self.plant.applied_torque(), dt)?;
-            let stale = self.settings.faults.iter().any(|f| f.kind == FaultKind::Stale && f.active(t));
-            if !stale || k == 0 {
-                // Field by field: a derived clone_from would allocate.
-                delivered.time = meas.time;
-                delivered.q.copy_from(&meas.q);
-                delivered.v.copy_from(&meas.v);
-                delivered.a.copy_from(&meas.a);
-                delivered.tau_prev.copy_from(&meas.tau_prev);
-            }
-            fault_active |= stale;
-            for f in self.settings.faults.iter().filter(|f| f.active(t)) {
-                if let FaultKind::NonFinite { field, value } = f.kind {
-                    let target = match field {
-                        MeasuredField::Q => &mut delivered.q,
-                        MeasuredField::V => &mut delivered.v,
-                        MeasuredField::A => &mut delivered.a,
-                        MeasuredField::TauPrev => &mut delivered.tau_prev,
-                    };
-                    target[f.joint] = value;
-                    fault_active = true;
-                }
-            }
-            if delivered.v.iter().all(|x| x.is_finite()) {
-                last_v.copy_from_slice(delivered.v.as_slice());
-            }
-            self.reference.sample(t, &mut sample);
-            for (i, p) in sample.preview.iter_mut().enumerate() {
-                self.reference.sample(t + (i + 1) as f64 * dt, p);
-            }
-            let start = Instant::now();
-            let result = self.controller.step(&delivered, &sample);
-            let step_time_ns = start.elapsed().as_nanos() as u64;
-            error_text.clear();
-            let mut failed = match result {
-                Ok(tau) => {
-                    command.copy_from_slice(tau.as_slice());
-                    match command.iter().position(|x| !x.is_finite()) {
-                        Some(i) => {
-                            use std::fmt::Write as _;
-                            // Into the preallocated buffer: no allocation on this path either.
-                            let _ =
-                                write!(error_text, "controller commanded a non-finite torque on joint {i}");
-                            1
-                        }
-                        None => 0,
-                    }
-                }
-                Err(e) => {
-                    use std::fmt::Write as _;
-                    let _ = write!(error_text, "controller: {e}");
-                    1
-                }
+            self.sample_reference(t, &mut b.sample);
+            let (failed, step_time_ns) = self.step_controller(&mut b);
+            let Some(watchdog_action) = self.watchdog_action(t, failed, &mut b) else {
+                return Ok(LoopStatus::Failed { time: t, reason: b.error_text.clone() });
             };
-            if failed == 0 {
-                if let Some(d) = self.settings.watchdog.as_ref().and_then(|w| w.deadline_us) {
-                    if step_time_ns as f64 / 1000.0 > d {
-                        failed = 2;
-                    }
-                }
-            }
-            let watchdog_action = match (&self.settings.watchdog, failed) {
-                (_, 0) => {
-                    last_safe.copy_from_slice(&command);
-                    failing_since = None;
-                    0
-                }
-                (None, _) => return Ok(LoopStatus::Failed { time: t, reason: error_text.clone() }),
-                (Some(w), code) => {
-                    let since = t - *failing_since.get_or_insert(t);
-                    w.command(&last_safe, &last_v, since, &mut command);
-                    code
-                }
-            };
-            self.controller.diagnostics(&mut diagnostics);
-            self.disturbances.evaluate(t, dt, &mut external);
-            self.plant.set_external_torque(&external)?;
+            self.controller.diagnostics(&mut b.diagnostics);
+            self.disturbances.evaluate(t, dt, &mut b.external);
+            self.plant.set_external_torque(&b.external)?;
             // The record shows the state at t, before the period is simulated.
-            q_now.copy_from_slice(self.plant.q());
-            v_now.copy_from_slice(self.plant.v());
-            let mut period = dt;
-            for f in self.settings.faults.iter().filter(|f| f.active(t)) {
-                if let FaultKind::Jitter { fraction } = f.kind {
-                    period = dt * (1.0 + fraction * (2.0 * jitter_rng.gen::<f64>() - 1.0));
-                    fault_active = true;
-                }
-            }
-            match self.plant.step(&command, period) {
+            b.q_now.copy_from_slice(self.plant.q());
+            b.v_now.copy_from_slice(self.plant.v());
+            let (period, jittered) = self.period(t, &mut b.jitter_rng);
+            fault_active |= jittered;
+            match self.plant.step(&b.command, period) {
                 Ok(()) => {}
                 Err(SimError::Diverged { time, joint }) => {
                     return Ok(LoopStatus::Diverged {
@@ -398,21 +259,270 @@ impl ClosedLoop<'_> {
             observer(&StepRecord {
                 k,
                 time: t,
-                q_true: &q_now,
-                v_true: &v_now,
-                measurement: &delivered,
-                reference: &sample,
-                tau_command: &command,
+                q_true: &b.q_now,
+                v_true: &b.v_now,
+                measurement: &b.delivered,
+                reference: &b.sample,
+                tau_command: &b.command,
                 tau_applied: self.plant.applied_torque(),
-                tau_external: &external,
+                tau_external: &b.external,
                 step_time_ns,
-                diagnostics: &diagnostics,
+                diagnostics: &b.diagnostics,
                 controller: self.controller.as_ref(),
                 fault_active,
                 watchdog: watchdog_action,
-                controller_error: (watchdog_action != 0).then_some(error_text.as_str()),
+                controller_error: (watchdog_action != 0).then_some(b.error_text.as_str()),
             });
         }
         Ok(LoopStatus::Ok)
     }
+
+    /// Every buffer a run needs, allocated before its first period.
+    fn run_buffers(&self) -> RunBuffers {
+        let n = self.plant.model().nv();
+        let mut sample = self.reference.template();
+        // Predictive controllers get their preview in the sample, refilled every period.
+        let template = self.reference.template();
+        sample.preview = vec![template; self.controller.preview()];
+        let external = vec![0.0; n];
+        let command = vec![0.0; n];
+        let (q_now, v_now) = (vec![0.0; n], vec![0.0; n]);
+        let diagnostics = vec![0.0; self.controller.diagnostic_names().len()];
+        let attached: Vec<Option<PayloadId>> = vec![None; self.payload_events.len()];
+        let done = vec![false; self.payload_events.len()];
+        let limits: Vec<(f64, f64, f64)> = self
+            .plant
+            .model()
+            .joints()
+            .iter()
+            .map(|j| (j.limits.lower, j.limits.upper, j.limits.velocity))
+            .collect();
+        let delivered = Measurement::zeros(n);
+        let mut last_safe = vec![0.0; n];
+        last_safe.copy_from_slice(self.plant.applied_torque());
+        let last_v = vec![0.0; n];
+        let error_text = String::with_capacity(256);
+        let jitter_rng = ChaCha8Rng::seed_from_u64(self.settings.seed ^ 0x6a17);
+        RunBuffers {
+            sample,
+            external,
+            command,
+            q_now,
+            v_now,
+            diagnostics,
+            attached,
+            done,
+            limits,
+            delivered,
+            last_safe,
+            last_v,
+            failing_since: None,
+            error_text,
+            jitter_rng,
+        }
+    }
+
+    /// Attach or drop the payloads whose events are due at `t` (each event once).
+    fn apply_payload_events(
+        &mut self,
+        t: f64,
+        attached: &mut [Option<PayloadId>],
+        done: &mut [bool],
+    ) -> SimResult<()> {
+        for (i, e) in self.payload_events.iter().enumerate() {
+            if !done[i] && e.time <= t + 1e-12 {
+                done[i] = true;
+                match &e.action {
+                    PayloadAction::Attach { frame, payload } => {
+                        attached[i] = Some(self.plant.model_mut().attach_payload(*frame, *payload)?);
+                    }
+                    PayloadAction::Drop { event } => {
+                        if let Some(id) = attached[*event].take() {
+                            self.plant.model_mut().detach_payload(id)?;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `Diverged` if the true state at `t` left the position limits by more than the margin or a
+    /// velocity exceeds its limit by the factor (`limits`: lower, upper, velocity per joint).
+    fn divergence(&self, t: f64, limits: &[(f64, f64, f64)]) -> Option<LoopStatus> {
+        for (i, &(lo, hi, vmax)) in limits.iter().enumerate() {
+            let (q, v) = (self.plant.q()[i], self.plant.v()[i]);
+            let m = self.settings.position_margin;
+            if q < lo - m || q > hi + m {
+                return Some(LoopStatus::Diverged {
+                    time: t,
+                    reason: format!(
+                        "joint {i} at {q:.4} left its limits [{lo:.4}, {hi:.4}] by more than {m}"
+                    ),
+                });
+            }
+            if v.abs() > self.settings.velocity_factor * vmax {
+                return Some(LoopStatus::Diverged {
+                    time: t,
+                    reason: format!(
+                        "joint {i} velocity {v:.4} exceeds {} × its limit {vmax:.4}",
+                        self.settings.velocity_factor
+                    ),
+                });
+            }
+        }
+        None
+    }
+
+    /// Measure at `t` (period `k`) into `delivered` with the measurement faults acting: encoder
+    /// bias before the sensors (the differentiator sees it), then a stale sample (the last one
+    /// delivered again, never in the first period), then non-finite values. Whether a fault acted.
+    fn deliver_measurement(&mut self, k: usize, t: f64, delivered: &mut Measurement) -> SimResult<bool> {
+        let n = delivered.q.len();
+        let mut fault_active = false;
+        for j in 0..n {
+            let mut bias = 0.0;
+            for f in self.settings.faults.iter().filter(|f| f.joint == j && f.active(t)) {
+                if let FaultKind::EncoderBias { magnitude } = f.kind {
+                    bias += magnitude;
+                    fault_active = true;
+                }
+            }
+            self.sensors.set_bias(j, bias);
+        }
+        let meas = self.sensors.measure(t, self.plant.q(), self.plant.applied_torque(), self.settings.dt)?;
+        let stale = self.settings.faults.iter().any(|f| f.kind == FaultKind::Stale && f.active(t));
+        if !stale || k == 0 {
+            // Field by field: a derived clone_from would allocate.
+            delivered.time = meas.time;
+            delivered.q.copy_from(&meas.q);
+            delivered.v.copy_from(&meas.v);
+            delivered.a.copy_from(&meas.a);
+            delivered.tau_prev.copy_from(&meas.tau_prev);
+        }
+        fault_active |= stale;
+        for f in self.settings.faults.iter().filter(|f| f.active(t)) {
+            if let FaultKind::NonFinite { field, value } = f.kind {
+                let target = match field {
+                    MeasuredField::Q => &mut delivered.q,
+                    MeasuredField::V => &mut delivered.v,
+                    MeasuredField::A => &mut delivered.a,
+                    MeasuredField::TauPrev => &mut delivered.tau_prev,
+                };
+                target[f.joint] = value;
+                fault_active = true;
+            }
+        }
+        Ok(fault_active)
+    }
+
+    /// The reference at `t` and its preview at t + T_s, t + 2T_s, … into `sample`.
+    fn sample_reference(&self, t: f64, sample: &mut ReferenceSample) {
+        let dt = self.settings.dt;
+        self.reference.sample(t, sample);
+        for (i, p) in sample.preview.iter_mut().enumerate() {
+            self.reference.sample(t + (i + 1) as f64 * dt, p);
+        }
+    }
+
+    /// Step the controller (timed) into `b.command`. Returns 0 if it succeeded, 1 if it failed
+    /// (an error or a non-finite torque, described in `b.error_text`), 2 if it overran the
+    /// watchdog's deadline; and the step's wall time, ns.
+    fn step_controller(&mut self, b: &mut RunBuffers) -> (u8, u64) {
+        let start = Instant::now();
+        let result = self.controller.step(&b.delivered, &b.sample);
+        let step_time_ns = start.elapsed().as_nanos() as u64;
+        b.error_text.clear();
+        let mut failed = match result {
+            Ok(tau) => {
+                b.command.copy_from_slice(tau.as_slice());
+                match b.command.iter().position(|x| !x.is_finite()) {
+                    Some(i) => {
+                        use std::fmt::Write as _;
+                        // Into the preallocated buffer: no allocation on this path either.
+                        let _ = write!(b.error_text, "controller commanded a non-finite torque on joint {i}");
+                        1
+                    }
+                    None => 0,
+                }
+            }
+            Err(e) => {
+                use std::fmt::Write as _;
+                let _ = write!(b.error_text, "controller: {e}");
+                1
+            }
+        };
+        if failed == 0 {
+            if let Some(d) = self.settings.watchdog.as_ref().and_then(|w| w.deadline_us) {
+                if step_time_ns as f64 / 1000.0 > d {
+                    failed = 2;
+                }
+            }
+        }
+        (failed, step_time_ns)
+    }
+
+    /// After a step with outcome `failed` (of [`Self::step_controller`]) at `t`: keep a good
+    /// command as the last safe one, or let the watchdog replace a failed one. The watchdog's code
+    /// for the record (0 nothing, else `failed`), or `None` when a step failed with no watchdog
+    /// (the run ends).
+    fn watchdog_action(&self, t: f64, failed: u8, b: &mut RunBuffers) -> Option<u8> {
+        match (&self.settings.watchdog, failed) {
+            (_, 0) => {
+                b.last_safe.copy_from_slice(&b.command);
+                b.failing_since = None;
+                Some(0)
+            }
+            (None, _) => None,
+            (Some(w), code) => {
+                let since = t - *b.failing_since.get_or_insert(t);
+                w.command(&b.last_safe, &b.last_v, since, &mut b.command);
+                Some(code)
+            }
+        }
+    }
+
+    /// The length of the period starting at `t`: T_s, or T_s·(1 + u) under a jitter fault; and
+    /// whether jitter acted.
+    fn period(&self, t: f64, jitter_rng: &mut ChaCha8Rng) -> (f64, bool) {
+        let dt = self.settings.dt;
+        let mut period = dt;
+        let mut jittered = false;
+        for f in self.settings.faults.iter().filter(|f| f.active(t)) {
+            if let FaultKind::Jitter { fraction } = f.kind {
+                period = dt * (1.0 + fraction * (2.0 * jitter_rng.gen::<f64>() - 1.0));
+                jittered = true;
+            }
+        }
+        (period, jittered)
+    }
+}
+
+/// The run's buffers (allocated once by [`ClosedLoop::run_buffers`]).
+struct RunBuffers {
+    /// The reference sample with its preview.
+    sample: ReferenceSample,
+    /// External torque of the period.
+    external: Vec<f64>,
+    /// The command applied (the controller's, or the watchdog's).
+    command: Vec<f64>,
+    /// True state at the start of the period.
+    q_now: Vec<f64>,
+    v_now: Vec<f64>,
+    diagnostics: Vec<f64>,
+    /// Per payload event: the payload it attached (until dropped), whether it happened.
+    attached: Vec<Option<PayloadId>>,
+    done: Vec<bool>,
+    /// Lower, upper and velocity limit per joint (divergence checks).
+    limits: Vec<(f64, f64, f64)>,
+    /// What the controller sees.
+    delivered: Measurement,
+    /// The last command of a successful step, and the last finite q̇ measured (the watchdog's).
+    last_safe: Vec<f64>,
+    last_v: Vec<f64>,
+    /// When the current run of failed steps began.
+    failing_since: Option<f64>,
+    /// The failure of this period, preallocated.
+    error_text: String,
+    jitter_rng: ChaCha8Rng,
 }
