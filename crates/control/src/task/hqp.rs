@@ -108,6 +108,124 @@ struct Level {
     iterations: usize,
 }
 
+impl Level {
+    /// Jᵢ M̂⁻¹ Jᵢᵀ (symmetrized) into `b` from `jm` = J M̂⁻¹ and the stacked Jacobian; returns
+    /// λ_min/λ_max of it (0 when λ_max ≤ 0), the singularity criterion's ratio.
+    fn factor_task_inverse_inertia(&mut self, jm: &DMatrix<f64>, jacobian: &DMatrix<f64>) -> f64 {
+        let n = jm.ncols();
+        let r = self.rows.clone();
+        for (a, i) in r.clone().enumerate() {
+            for (b, c) in r.clone().enumerate() {
+                let mut acc = 0.0;
+                for k in 0..n {
+                    acc += jm[(i, k)] * jacobian[(c, k)];
+                }
+                self.b[(a, b)] = acc;
+            }
+        }
+        let m = r.len();
+        for a in 0..m {
+            for b in a + 1..m {
+                let x = 0.5 * (self.b[(a, b)] + self.b[(b, a)]);
+                self.b[(a, b)] = x;
+                self.b[(b, a)] = x;
+            }
+        }
+        self.work.copy_from(&self.b);
+        let (lo, hi) = sym_eig_extremes(&mut self.work);
+        if hi > 0.0 {
+            lo / hi
+        } else {
+            0.0
+        }
+    }
+
+    /// G = Λᵢ Jᵢ M̂⁻¹, column by column through the Cholesky factor in `b` of Jᵢ M̂⁻¹ Jᵢᵀ (`col`:
+    /// scratch of at least the level's rows).
+    fn force_map(&mut self, jm: &DMatrix<f64>, col: &mut [f64]) {
+        let r = self.rows.clone();
+        let m = r.len();
+        for j in 0..jm.ncols() {
+            let col = &mut col[..m];
+            for (a, i) in r.clone().enumerate() {
+                col[a] = jm[(i, j)];
+            }
+            cholesky_solve(&self.b, col);
+            for (a, x) in col.iter().enumerate() {
+                self.g[(a, j)] = *x;
+            }
+        }
+    }
+
+    /// d = Λᵢ(J̇ᵢq̇ − ẍ_{i,ref}) − G ĥ.
+    fn force_offset(&mut self, jdot_qdot: &DVector<f64>, xdd_ref: &DVector<f64>, h_hat: &DVector<f64>) {
+        let r = self.rows.clone();
+        let m = r.len();
+        for (a, i) in r.clone().enumerate() {
+            self.d[a] = jdot_qdot[i] - xdd_ref[i];
+        }
+        cholesky_solve(&self.b, self.d.as_mut_slice());
+        for a in 0..m {
+            let mut acc = 0.0;
+            for k in 0..h_hat.len() {
+                acc += self.g[(a, k)] * h_hat[k];
+            }
+            self.d[a] -= acc;
+        }
+    }
+
+    /// The cost: H = GᵀG + εI, f = Gᵀd − εĥ.
+    fn cost(&mut self, eps: f64, h_hat: &DVector<f64>) {
+        let m = self.rows.len();
+        for i in 0..h_hat.len() {
+            for j in 0..=i {
+                let mut acc = 0.0;
+                for a in 0..m {
+                    acc += self.g[(a, i)] * self.g[(a, j)];
+                }
+                self.h[(i, j)] = acc;
+                self.h[(j, i)] = acc;
+            }
+            self.h[(i, i)] += eps;
+            let mut acc = 0.0;
+            for a in 0..m {
+                acc += self.g[(a, i)] * self.d[a];
+            }
+            self.f[i] = acc - eps * h_hat[i];
+        }
+    }
+
+    /// The priority equalities of level `l`: J_p M̂⁻¹ τ = J_p M̂⁻¹ τ*_p for every p < l.
+    fn priority_equalities(&mut self, l: usize, tasks: &Tasks, jm: &DMatrix<f64>, tau_star: &DMatrix<f64>) {
+        let n = jm.ncols();
+        for p in 0..l {
+            let rp = tasks.level_rows(p);
+            for i in rp {
+                let mut acc = 0.0;
+                for k in 0..n {
+                    self.a_eq[(i, k)] = jm[(i, k)];
+                    acc += jm[(i, k)] * tau_star[(p, k)];
+                }
+                self.b_eq[i] = acc;
+            }
+        }
+    }
+
+    /// Refactor the solver with this period's H and equalities and solve with the torque bounds;
+    /// the status, iterations and x are kept.
+    fn solve(&mut self, lb: &DVector<f64>, ub: &DVector<f64>) {
+        let ok = self.solver.update_hessian(&self.h).is_ok()
+            && self.solver.update_constraints(&self.a_eq, &self.c).is_ok();
+        self.status = if ok {
+            self.solver.solve_with_bounds(&self.f, &self.b_eq, &self.none, &self.none, lb, ub)
+        } else {
+            Status::InvalidInput(tdectl_qp::InputError::NotPositiveDefinite { row: 0 })
+        };
+        self.iterations = self.solver.iterations();
+        self.x.copy_from(self.solver.x());
+    }
+}
+
 /// The HQP controller (owns its nominal model, one QP solver per level and workspaces).
 #[derive(Clone, Debug)]
 pub struct Hqp {
@@ -221,6 +339,81 @@ impl Hqp {
     pub fn fallbacks(&self) -> usize {
         self.fallbacks
     }
+
+    /// M̂(q), ĥ = Ĉq̇ + ĝ + D̂q̇ and M̂⁻¹ of the nominal model at the measured state.
+    fn nominal_dynamics(&mut self, meas: &Measurement) -> ControlResult<()> {
+        let (q, v) = (meas.q.as_slice(), meas.v.as_slice());
+        self.m_hat.copy_from(crba(&self.model, &mut self.data, q)?);
+        self.h_hat.copy_from(nonlinear_effects(&self.model, &mut self.data, q, v)?);
+        for i in 0..self.h_hat.len() {
+            self.h_hat[i] += self.viscous[i] * meas.v[i];
+        }
+        if !spd_inverse(&self.m_hat, &mut self.chol, &mut self.m_inv, &mut self.col) {
+            return Err(ControlError::Singular { matrix: "M̂".into(), time: meas.time });
+        }
+        Ok(())
+    }
+
+    /// Jᵢ M̂⁻¹ for all rows, into `jm`.
+    fn task_inverse_inertia(&mut self) {
+        let n = self.tau.len();
+        let s = &self.state;
+        for i in 0..self.tasks.rows() {
+            for j in 0..n {
+                let mut acc = 0.0;
+                for k in 0..n {
+                    acc += s.jacobian[(i, k)] * self.m_inv[(k, j)];
+                }
+                self.jm[(i, j)] = acc;
+            }
+        }
+    }
+
+    /// Each level's QP in priority order, its solution τ*ᵢ kept in `tau_star`; stops at the first
+    /// that does not return `Solved` with a finite τ and returns its index.
+    fn solve_levels(&mut self) -> Option<usize> {
+        let n = self.tau.len();
+        for l in 0..self.levels.len() {
+            let lv = &mut self.levels[l];
+            lv.force_map(&self.jm, &mut self.col);
+            lv.force_offset(&self.state.jdot_qdot, &self.xdd_ref, &self.h_hat);
+            lv.cost(self.eps, &self.h_hat);
+            lv.priority_equalities(l, &self.tasks, &self.jm, &self.tau_star);
+            lv.solve(&self.lb, &self.ub);
+            self.qp_iterations += lv.iterations;
+            self.solved_levels = l + 1;
+            if lv.status != Status::Solved || lv.x.iter().any(|x| !x.is_finite()) {
+                return Some(l);
+            }
+            for k in 0..n {
+                self.tau_star[(l, k)] = lv.x[k];
+            }
+        }
+        None
+    }
+
+    /// τ = τ*_r, or after a failed QP at level `fallback_from` the last torque solved this period
+    /// (τ*_{l−1}; for level 1 the previous command), counted as a fallback.
+    fn apply_last_solution(&mut self, fallback_from: Option<usize>) {
+        let n = self.tau.len();
+        match fallback_from {
+            None => {
+                let r = self.levels.len() - 1;
+                for k in 0..n {
+                    self.tau[k] = self.tau_star[(r, k)];
+                }
+            }
+            Some(l) => {
+                self.fallbacks += 1;
+                if l > 0 {
+                    for k in 0..n {
+                        self.tau[k] = self.tau_star[(l - 1, k)];
+                    }
+                }
+                // Level 1 failed: keep the previous command.
+            }
+        }
+    }
 }
 
 impl Controller for Hqp {
@@ -249,149 +442,21 @@ impl Controller for Hqp {
         let (q, v) = (meas.q.as_slice(), meas.v.as_slice());
         self.tasks.evaluate(q, v, reference, &mut self.state)?;
         task_accelerations(&self.tasks, &self.state, &mut self.xdd_ref);
-        self.m_hat.copy_from(crba(&self.model, &mut self.data, q)?);
-        self.h_hat.copy_from(nonlinear_effects(&self.model, &mut self.data, q, v)?);
-        for i in 0..n {
-            self.h_hat[i] += self.viscous[i] * meas.v[i];
-        }
-        if !spd_inverse(&self.m_hat, &mut self.chol, &mut self.m_inv, &mut self.col) {
-            return Err(ControlError::Singular { matrix: "M̂".into(), time: meas.time });
-        }
-        // Jᵢ M̂⁻¹ for all rows.
-        let s = &self.state;
-        for i in 0..self.tasks.rows() {
-            for j in 0..n {
-                let mut acc = 0.0;
-                for k in 0..n {
-                    acc += s.jacobian[(i, k)] * self.m_inv[(k, j)];
-                }
-                self.jm[(i, j)] = acc;
-            }
-        }
+        self.nominal_dynamics(meas)?;
+        self.task_inverse_inertia();
         self.conditioning.fill(f64::NAN);
         self.qp_iterations = 0;
         self.solved_levels = 0;
         // Every level's kinematic check first: a singular level stops the controller before any QP.
         for (l, lv) in self.levels.iter_mut().enumerate() {
-            let r = lv.rows.clone();
-            for (a, i) in r.clone().enumerate() {
-                for (b, c) in r.clone().enumerate() {
-                    let mut acc = 0.0;
-                    for k in 0..n {
-                        acc += self.jm[(i, k)] * s.jacobian[(c, k)];
-                    }
-                    lv.b[(a, b)] = acc;
-                }
-            }
-            let m = r.len();
-            for a in 0..m {
-                for b in a + 1..m {
-                    let x = 0.5 * (lv.b[(a, b)] + lv.b[(b, a)]);
-                    lv.b[(a, b)] = x;
-                    lv.b[(b, a)] = x;
-                }
-            }
-            lv.work.copy_from(&lv.b);
-            let (lo, hi) = sym_eig_extremes(&mut lv.work);
-            let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
+            let ratio = lv.factor_task_inverse_inertia(&self.jm, &self.state.jacobian);
             self.conditioning[l] = ratio;
             if !(ratio >= self.tolerance) || !cholesky_in_place(&mut lv.b) {
                 return Err(ControlError::Singular { matrix: lv.singular.clone(), time: meas.time });
             }
         }
-        let mut fallback_from: Option<usize> = None;
-        for l in 0..self.levels.len() {
-            let lv = &mut self.levels[l];
-            let r = lv.rows.clone();
-            let m = r.len();
-            // G = Λ Jᵢ M̂⁻¹ (column by column through the Cholesky factor of Jᵢ M̂⁻¹ Jᵢᵀ).
-            for j in 0..n {
-                let col = &mut self.col[..m];
-                for (a, i) in r.clone().enumerate() {
-                    col[a] = self.jm[(i, j)];
-                }
-                cholesky_solve(&lv.b, col);
-                for (a, x) in col.iter().enumerate() {
-                    lv.g[(a, j)] = *x;
-                }
-            }
-            // d = Λ(J̇q̇ − ẍ_ref) − G ĥ.
-            for (a, i) in r.clone().enumerate() {
-                lv.d[a] = s.jdot_qdot[i] - self.xdd_ref[i];
-            }
-            cholesky_solve(&lv.b, lv.d.as_mut_slice());
-            for a in 0..m {
-                let mut acc = 0.0;
-                for k in 0..n {
-                    acc += lv.g[(a, k)] * self.h_hat[k];
-                }
-                lv.d[a] -= acc;
-            }
-            // H = GᵀG + εI, f = Gᵀd − εĥ.
-            for i in 0..n {
-                for j in 0..=i {
-                    let mut acc = 0.0;
-                    for a in 0..m {
-                        acc += lv.g[(a, i)] * lv.g[(a, j)];
-                    }
-                    lv.h[(i, j)] = acc;
-                    lv.h[(j, i)] = acc;
-                }
-                lv.h[(i, i)] += self.eps;
-                let mut acc = 0.0;
-                for a in 0..m {
-                    acc += lv.g[(a, i)] * lv.d[a];
-                }
-                lv.f[i] = acc - self.eps * self.h_hat[i];
-            }
-            // J_p M̂⁻¹ τ = J_p M̂⁻¹ τ*_p, p < i.
-            for p in 0..l {
-                let rp = self.tasks.level_rows(p);
-                for i in rp {
-                    let mut acc = 0.0;
-                    for k in 0..n {
-                        lv.a_eq[(i, k)] = self.jm[(i, k)];
-                        acc += self.jm[(i, k)] * self.tau_star[(p, k)];
-                    }
-                    lv.b_eq[i] = acc;
-                }
-            }
-            let ok = lv.solver.update_hessian(&lv.h).is_ok()
-                && lv.solver.update_constraints(&lv.a_eq, &lv.c).is_ok();
-            lv.status = if ok {
-                lv.solver.solve_with_bounds(&lv.f, &lv.b_eq, &lv.none, &lv.none, &self.lb, &self.ub)
-            } else {
-                Status::InvalidInput(tdectl_qp::InputError::NotPositiveDefinite { row: 0 })
-            };
-            lv.iterations = lv.solver.iterations();
-            self.qp_iterations += lv.iterations;
-            lv.x.copy_from(lv.solver.x());
-            self.solved_levels = l + 1;
-            if lv.status != Status::Solved || lv.x.iter().any(|x| !x.is_finite()) {
-                fallback_from = Some(l);
-                break;
-            }
-            for k in 0..n {
-                self.tau_star[(l, k)] = lv.x[k];
-            }
-        }
-        match fallback_from {
-            None => {
-                let r = self.levels.len() - 1;
-                for k in 0..n {
-                    self.tau[k] = self.tau_star[(r, k)];
-                }
-            }
-            Some(l) => {
-                self.fallbacks += 1;
-                if l > 0 {
-                    for k in 0..n {
-                        self.tau[k] = self.tau_star[(l - 1, k)];
-                    }
-                }
-                // Level 1 failed: keep the previous command.
-            }
-        }
+        let fallback_from = self.solve_levels();
+        self.apply_last_solution(fallback_from);
         clamp_torque(&mut self.tau, &self.limit, &meas.tau_prev);
         Ok(&self.tau)
     }
