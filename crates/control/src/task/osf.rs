@@ -290,105 +290,149 @@ impl Prioritized {
         winv: &DMatrix<f64>,
         v: &DVector<f64>,
     ) -> Result<(), usize> {
-        let n = self.n;
         self.nproj.fill_with_identity();
         self.qdd.fill(0.0);
         self.conditioning.fill(f64::NAN);
         for l in 0..self.levels.len() {
             let r = self.levels[l].clone();
-            let m = r.len();
-            // J_{i|p} = Jᵢ N_{i−1}.
-            for i in r.clone() {
-                for j in 0..n {
-                    let mut acc = 0.0;
-                    for k in 0..n {
-                        acc += s.jacobian[(i, k)] * self.nproj[(k, j)];
-                    }
-                    self.jp[(i, j)] = acc;
-                }
-            }
-            // W⁻¹ J_{i|p}ᵀ and W⁻¹ Jᵢᵀ.
-            for c in r.clone() {
-                for i in 0..n {
-                    let (mut acc, mut acc0) = (0.0, 0.0);
-                    for k in 0..n {
-                        acc += winv[(i, k)] * self.jp[(c, k)];
-                        acc0 += winv[(i, k)] * s.jacobian[(c, k)];
-                    }
-                    self.wj[(i, c)] = acc;
-                    self.wj0[(i, c)] = acc0;
-                }
-            }
-            // λ_max(Jᵢ W⁻¹ Jᵢᵀ).
-            let work = &mut self.work[l];
-            for (a, i) in r.clone().enumerate() {
-                for (b, c) in r.clone().enumerate() {
-                    let mut acc = 0.0;
-                    for k in 0..n {
-                        acc += s.jacobian[(i, k)] * self.wj0[(k, c)];
-                    }
-                    work[(a, b)] = acc;
-                }
-            }
-            symmetrize(work);
-            let (_, ref_max) = sym_eig_extremes(work);
-            // A = J_{i|p} W⁻¹ J_{i|p}ᵀ and its smallest eigenvalue.
-            let a = &mut self.a[l];
-            for (ai, i) in r.clone().enumerate() {
-                for (bi, c) in r.clone().enumerate() {
-                    let mut acc = 0.0;
-                    for k in 0..n {
-                        acc += self.jp[(i, k)] * self.wj[(k, c)];
-                    }
-                    a[(ai, bi)] = acc;
-                }
-            }
-            symmetrize(a);
-            work.copy_from(a);
-            let (lo, _) = sym_eig_extremes(work);
-            let ratio = if ref_max > 0.0 { lo / ref_max } else { 0.0 };
+            self.project_jacobian(s, r.clone());
+            self.weighted_transposes(s, winv, r.clone());
+            let ratio = self.conditioning_ratio(s, l);
             self.conditioning[l] = ratio;
-            if !(ratio >= self.tolerance) || !cholesky_in_place(a) {
+            if !(ratio >= self.tolerance) || !cholesky_in_place(&mut self.a[l]) {
                 return Err(l);
             }
-            // Fᵢ = Λ_{i|p} (ẍ_ref − J̇q̇ − Jᵢ q̈_{i−1}).
-            for i in r.clone() {
-                let mut jq = 0.0;
-                for k in 0..n {
-                    jq += s.jacobian[(i, k)] * self.qdd[k];
-                }
-                self.force[i] = xdd_ref[i] - s.jdot_qdot[i] - jq;
-            }
-            cholesky_solve(a, &mut self.force.as_mut_slice()[r.clone()]);
-            // q̈ += W⁻¹ J_{i|p}ᵀ Fᵢ.
-            for i in 0..n {
-                let mut acc = 0.0;
-                for c in r.clone() {
-                    acc += self.wj[(i, c)] * self.force[c];
-                }
-                self.qdd[i] += acc;
-            }
-            // Nᵢ = N_{i−1} − W⁻¹ J_{i|p}ᵀ Λ_{i|p} J_{i|p}.
+            self.task_force(s, xdd_ref, l);
+            self.add_task_acceleration(r.clone());
+            self.update_null_space(l);
+        }
+        self.damp_null_space(v);
+        Ok(())
+    }
+
+    /// J_{i|p} = Jᵢ N_{i−1} for the rows `r` of one level.
+    fn project_jacobian(&mut self, s: &TaskState, r: Range<usize>) {
+        let n = self.n;
+        for i in r {
             for j in 0..n {
-                let col = &mut self.col.as_mut_slice()[..m];
-                for (a, i) in r.clone().enumerate() {
-                    col[a] = self.jp[(i, j)];
+                let mut acc = 0.0;
+                for k in 0..n {
+                    acc += s.jacobian[(i, k)] * self.nproj[(k, j)];
                 }
-                cholesky_solve(&self.a[l], col);
-                for (a, i) in r.clone().enumerate() {
-                    self.lj[(i, j)] = col[a];
-                }
-            }
-            for i in 0..n {
-                for j in 0..n {
-                    let mut acc = 0.0;
-                    for c in r.clone() {
-                        acc += self.wj[(i, c)] * self.lj[(c, j)];
-                    }
-                    self.nproj[(i, j)] -= acc;
-                }
+                self.jp[(i, j)] = acc;
             }
         }
+    }
+
+    /// W⁻¹ J_{i|p}ᵀ and W⁻¹ Jᵢᵀ for the rows `r` of one level.
+    fn weighted_transposes(&mut self, s: &TaskState, winv: &DMatrix<f64>, r: Range<usize>) {
+        let n = self.n;
+        for c in r {
+            for i in 0..n {
+                let (mut acc, mut acc0) = (0.0, 0.0);
+                for k in 0..n {
+                    acc += winv[(i, k)] * self.jp[(c, k)];
+                    acc0 += winv[(i, k)] * s.jacobian[(c, k)];
+                }
+                self.wj[(i, c)] = acc;
+                self.wj0[(i, c)] = acc0;
+            }
+        }
+    }
+
+    /// The singularity criterion of level `l`: λ_min(J_{i|p} W⁻¹ J_{i|p}ᵀ) / λ_max(Jᵢ W⁻¹ Jᵢᵀ)
+    /// (0 when λ_max ≤ 0); leaves A = J_{i|p} W⁻¹ J_{i|p}ᵀ (symmetrized) in `a[l]`.
+    fn conditioning_ratio(&mut self, s: &TaskState, l: usize) -> f64 {
+        let n = self.n;
+        let r = self.levels[l].clone();
+        // λ_max(Jᵢ W⁻¹ Jᵢᵀ).
+        let work = &mut self.work[l];
+        for (a, i) in r.clone().enumerate() {
+            for (b, c) in r.clone().enumerate() {
+                let mut acc = 0.0;
+                for k in 0..n {
+                    acc += s.jacobian[(i, k)] * self.wj0[(k, c)];
+                }
+                work[(a, b)] = acc;
+            }
+        }
+        symmetrize(work);
+        let (_, ref_max) = sym_eig_extremes(work);
+        // A = J_{i|p} W⁻¹ J_{i|p}ᵀ and its smallest eigenvalue.
+        let a = &mut self.a[l];
+        for (ai, i) in r.clone().enumerate() {
+            for (bi, c) in r.clone().enumerate() {
+                let mut acc = 0.0;
+                for k in 0..n {
+                    acc += self.jp[(i, k)] * self.wj[(k, c)];
+                }
+                a[(ai, bi)] = acc;
+            }
+        }
+        symmetrize(a);
+        work.copy_from(a);
+        let (lo, _) = sym_eig_extremes(work);
+        if ref_max > 0.0 {
+            lo / ref_max
+        } else {
+            0.0
+        }
+    }
+
+    /// Fᵢ = Λ_{i|p} (ẍ_ref − J̇q̇ − Jᵢ q̈_{i−1}) of level `l`, through the Cholesky factor in `a[l]`.
+    fn task_force(&mut self, s: &TaskState, xdd_ref: &DVector<f64>, l: usize) {
+        let n = self.n;
+        let r = self.levels[l].clone();
+        for i in r.clone() {
+            let mut jq = 0.0;
+            for k in 0..n {
+                jq += s.jacobian[(i, k)] * self.qdd[k];
+            }
+            self.force[i] = xdd_ref[i] - s.jdot_qdot[i] - jq;
+        }
+        cholesky_solve(&self.a[l], &mut self.force.as_mut_slice()[r]);
+    }
+
+    /// q̈ += W⁻¹ J_{i|p}ᵀ Fᵢ for the rows `r` of one level.
+    fn add_task_acceleration(&mut self, r: Range<usize>) {
+        for i in 0..self.n {
+            let mut acc = 0.0;
+            for c in r.clone() {
+                acc += self.wj[(i, c)] * self.force[c];
+            }
+            self.qdd[i] += acc;
+        }
+    }
+
+    /// Nᵢ = N_{i−1} − W⁻¹ J_{i|p}ᵀ Λ_{i|p} J_{i|p} of level `l`.
+    fn update_null_space(&mut self, l: usize) {
+        let n = self.n;
+        let r = self.levels[l].clone();
+        let m = r.len();
+        for j in 0..n {
+            let col = &mut self.col.as_mut_slice()[..m];
+            for (a, i) in r.clone().enumerate() {
+                col[a] = self.jp[(i, j)];
+            }
+            cholesky_solve(&self.a[l], col);
+            for (a, i) in r.clone().enumerate() {
+                self.lj[(i, j)] = col[a];
+            }
+        }
+        for i in 0..n {
+            for j in 0..n {
+                let mut acc = 0.0;
+                for c in r.clone() {
+                    acc += self.wj[(i, c)] * self.lj[(c, j)];
+                }
+                self.nproj[(i, j)] -= acc;
+            }
+        }
+    }
+
+    /// q̈ −= k_N N_r q̇ when rows are left after the last level and the damping is on.
+    fn damp_null_space(&mut self, v: &DVector<f64>) {
+        let n = self.n;
         let rows = self.levels.last().map_or(0, |r| r.end);
         if rows < n && self.null_damping > 0.0 {
             for i in 0..n {
@@ -399,7 +443,6 @@ impl Prioritized {
                 self.qdd[i] -= self.null_damping * acc;
             }
         }
-        Ok(())
     }
 }
 
