@@ -205,48 +205,72 @@ fn qp_error(e: tdectl_qp::InputError) -> ControlError {
     parameter("himpc.qp", format!("{e:?}"), "the QP solver rejected the problem")
 }
 
-impl Himpc {
-    /// Build; checks every parameter.
-    pub fn new(cfg: HimpcConfig) -> ControlResult<Self> {
-        let n = cfg.tasks.model().nv();
-        let r = cfg.tasks.levels();
-        if let Some(d) = cfg.null_damping {
-            check_scalar("null_damping", d)?;
-        }
-        check_positive("m_bar", &cfg.m_bar, n, false)?;
-        check_scalar("sample_time", cfg.sample_time)?;
-        if cfg.horizon == 0 || cfg.horizon > 50 {
-            return Err(parameter("horizon", cfg.horizon.to_string(), "must be in 1 … 50 (1 = HIQP)"));
-        }
-        check_positive("task_weight", &cfg.task_weight, r, false)?;
-        check_positive("input_weight", &cfg.input_weight, r, false)?;
-        check_positive("torque_limit", &cfg.torque_limit, n, false)?;
-        check_state_limits(&cfg.position_limit, &cfg.velocity_limit, &cfg.soft, n)?;
-        let (nh, dt) = (cfg.horizon, cfg.sample_time);
-        let g_bar: Vec<f64> = cfg.m_bar.iter().map(|m| 1.0 / m).collect();
-        let nx = n * nh;
-        // Joint rows: q̇_t = … + T_s ḡ Σ_{s<t} U_s, q_t = … + T_s² ḡ Σ_{s≤t−2} (t−1−s) U_s.
-        let n_vel = n * nh;
-        let n_rows = n_vel + n * (nh - 1);
-        let mut c = DMatrix::zeros(n_rows, nx);
-        for t in 1..=nh {
-            for a in 0..n {
-                for s in 0..t {
-                    c[((t - 1) * n + a, s * n + a)] = dt * g_bar[a];
-                    if t >= 2 && s + 2 <= t {
-                        c[(n_vel + (t - 2) * n + a, s * n + a)] = dt * dt * g_bar[a] * (t - 1 - s) as f64;
-                    }
+/// Every parameter of `cfg` for `n` joints and `r` levels.
+fn check_config(cfg: &HimpcConfig, n: usize, r: usize) -> ControlResult<()> {
+    if let Some(d) = cfg.null_damping {
+        check_scalar("null_damping", d)?;
+    }
+    check_positive("m_bar", &cfg.m_bar, n, false)?;
+    check_scalar("sample_time", cfg.sample_time)?;
+    if cfg.horizon == 0 || cfg.horizon > 50 {
+        return Err(parameter("horizon", cfg.horizon.to_string(), "must be in 1 … 50 (1 = HIQP)"));
+    }
+    check_positive("task_weight", &cfg.task_weight, r, false)?;
+    check_positive("input_weight", &cfg.input_weight, r, false)?;
+    check_positive("torque_limit", &cfg.torque_limit, n, false)?;
+    check_state_limits(&cfg.position_limit, &cfg.velocity_limit, &cfg.soft, n)
+}
+
+/// The constant joint-limit rows C of (4.31d–e) over the horizon `nh` in the absolute torques:
+/// q̇_t = … + T_s ḡ Σ_{s<t} U_s for t = 1 … N, then q_t = … + T_s² ḡ Σ_{s≤t−2} (t−1−s) U_s for
+/// t = 2 … N.
+fn joint_limit_rows(g_bar: &[f64], nh: usize, dt: f64) -> DMatrix<f64> {
+    let n = g_bar.len();
+    let nx = n * nh;
+    let n_vel = n * nh;
+    let n_rows = n_vel + n * (nh - 1);
+    let mut c = DMatrix::zeros(n_rows, nx);
+    for t in 1..=nh {
+        for a in 0..n {
+            for s in 0..t {
+                c[((t - 1) * n + a, s * n + a)] = dt * g_bar[a];
+                if t >= 2 && s + 2 <= t {
+                    c[(n_vel + (t - 2) * n + a, s * n + a)] = dt * dt * g_bar[a] * (t - 1 - s) as f64;
                 }
             }
         }
-        let (mut lb, mut ub) = (DVector::zeros(nx), DVector::zeros(nx));
-        for j in 0..nh {
-            for a in 0..n {
-                lb[j * n + a] = -cfg.torque_limit[a];
-                ub[j * n + a] = cfg.torque_limit[a];
-            }
+    }
+    c
+}
+
+/// The torque limits (4.31f) as simple bounds on U_j, every step of the horizon `nh`.
+fn torque_bounds(torque_limit: &[f64], nh: usize) -> (DVector<f64>, DVector<f64>) {
+    let n = torque_limit.len();
+    let (mut lb, mut ub) = (DVector::zeros(n * nh), DVector::zeros(n * nh));
+    for j in 0..nh {
+        for a in 0..n {
+            lb[j * n + a] = -torque_limit[a];
+            ub[j * n + a] = torque_limit[a];
         }
-        // Rows: the tasks', then (null damping) one per joint; gains per row.
+    }
+    (lb, ub)
+}
+
+/// The rows of the levels: the tasks', then (null damping) one per joint, with their gains and
+/// each level's weights.
+struct LevelRows {
+    /// K_P, K_V per row.
+    kp: Vec<f64>,
+    kv: Vec<f64>,
+    /// Rows of each level.
+    ranges: Vec<Range<usize>>,
+    /// Qᵢ and Rᵢ weights per level.
+    q_weights: Vec<f64>,
+    r_weights: Vec<f64>,
+}
+
+impl LevelRows {
+    fn new(cfg: &HimpcConfig, n: usize, r: usize) -> Self {
         let task_rows = cfg.tasks.rows();
         let mut kp: Vec<f64> = cfg.tasks.stiffness().iter().copied().collect();
         let mut kv: Vec<f64> = cfg.tasks.damping().iter().copied().collect();
@@ -259,81 +283,137 @@ impl Himpc {
             q_weights.push(cfg.task_weight[r - 1]);
             r_weights.push(cfg.input_weight[r - 1]);
         }
-        let mut levels = Vec::with_capacity(ranges.len());
+        Self { kp, kv, ranges, q_weights, r_weights }
+    }
+}
+
+/// w(j, s) = 1 + K_V T_s (s = j) and K_V T_s + K_P T_s²(j − s) (s < j) per row of `rows`
+/// (module docs), as [(j·N + s)·m + r].
+fn prediction_weights(rows: Range<usize>, kp: &[f64], kv: &[f64], nh: usize, dt: f64) -> Vec<f64> {
+    let m = rows.len();
+    let mut w = vec![0.0; nh * nh * m];
+    for j in 0..nh {
+        for s in 0..=j {
+            for (k, row) in rows.clone().enumerate() {
+                let base = kv[row] * dt + kp[row] * dt * dt * (j - s) as f64;
+                w[(j * nh + s) * m + k] = if s == j { 1.0 + base } else { base };
+            }
+        }
+    }
+    w
+}
+
+/// Σ_j w(j, s) w(j, s') per row (`m` rows), as [(s·N + s')·m + r].
+fn weight_products(w: &[f64], m: usize, nh: usize) -> Vec<f64> {
+    let mut ww = vec![0.0; nh * nh * m];
+    for s in 0..nh {
+        for s2 in 0..nh {
+            for k in 0..m {
+                ww[(s * nh + s2) * m + k] =
+                    (s.max(s2)..nh).map(|j| w[(j * nh + s) * m + k] * w[(j * nh + s2) * m + k]).sum();
+            }
+        }
+    }
+    ww
+}
+
+impl Level {
+    /// Level `l` (0-based) on `range` of `rows`, below `above` rows of higher levels: its
+    /// weights, and its hard and softened QPs sized with the joint-limit rows `c` and the torque
+    /// bounds `lb`, `ub`.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        cfg: &HimpcConfig,
+        l: usize,
+        range: Range<usize>,
+        rows: &LevelRows,
+        above: usize,
+        c: &DMatrix<f64>,
+        lb: &DVector<f64>,
+        ub: &DVector<f64>,
+    ) -> ControlResult<Self> {
+        let n = cfg.tasks.model().nv();
+        let r = cfg.tasks.levels();
+        let (nh, dt) = (cfg.horizon, cfg.sample_time);
+        let nx = n * nh;
+        let n_vel = n * nh;
+        let n_rows = c.nrows();
+        let m = range.len();
+        let w = prediction_weights(range.clone(), &rows.kp, &rows.kv, nh, dt);
+        let ww = weight_products(&w, m, nh);
+        // A placeholder H (R part only, positive definite) sizes the solver; the true H comes
+        // with the first step.
+        let mut h = DMatrix::zeros(nx, nx);
+        add_input_weight(&mut h, rows.r_weights[l], n, nh);
+        let me = above * nh;
+        let a_eq = DMatrix::zeros(me, nx);
+        let solver = Solver::new(&h, &a_eq, c, cfg.qp).map_err(qp_error)?;
+        let ns = 2 * n;
+        let (h_soft, c_soft) = soft_matrices(&h, c, n_vel, n, cfg.soft.weight);
+        let a_eq_soft = DMatrix::zeros(me, nx + ns);
+        let soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
+        let mut f_soft = DVector::zeros(nx + ns);
+        f_soft.rows_mut(nx, ns).fill(cfg.soft.penalty);
+        let mut lb_soft = DVector::zeros(nx + ns);
+        let mut ub_soft = DVector::from_element(nx + ns, f64::INFINITY);
+        lb_soft.rows_mut(0, nx).copy_from(lb);
+        ub_soft.rows_mut(0, nx).copy_from(ub);
+        let name =
+            if l < r { format!("{}_level{}", cfg.name, l + 1) } else { format!("{}_null_damping", cfg.name) };
+        Ok(Level {
+            rows: range,
+            q_w: rows.q_weights[l],
+            r_w: rows.r_weights[l],
+            soft_name: format!("{name}_soft"),
+            name,
+            w,
+            ww,
+            h,
+            f: DVector::zeros(nx),
+            a_eq,
+            b_eq: DVector::zeros(me),
+            solver,
+            status: Status::Solved,
+            h_soft,
+            f_soft,
+            a_eq_soft,
+            c_soft,
+            l_soft: DVector::from_element(2 * n_rows, f64::NEG_INFINITY),
+            u_soft: DVector::from_element(2 * n_rows, f64::INFINITY),
+            lb_soft,
+            ub_soft,
+            soft_solver,
+            soft_status: None,
+            c: vec![0.0; nh * m],
+            solution: DVector::zeros(nx),
+            mode: QpMode::Hard,
+            iterations: 0,
+        })
+    }
+}
+
+impl Himpc {
+    /// Build; checks every parameter.
+    pub fn new(cfg: HimpcConfig) -> ControlResult<Self> {
+        let n = cfg.tasks.model().nv();
+        let r = cfg.tasks.levels();
+        check_config(&cfg, n, r)?;
+        let (nh, dt) = (cfg.horizon, cfg.sample_time);
+        let g_bar: Vec<f64> = cfg.m_bar.iter().map(|m| 1.0 / m).collect();
+        let nx = n * nh;
+        let c = joint_limit_rows(&g_bar, nh, dt);
+        let n_rows = c.nrows();
+        let (lb, ub) = torque_bounds(&cfg.torque_limit, nh);
+        let rows = LevelRows::new(&cfg, n, r);
+        let task_rows = cfg.tasks.rows();
+        let mut levels = Vec::with_capacity(rows.ranges.len());
         let mut above = 0;
-        for (l, rows) in ranges.iter().cloned().enumerate() {
-            let m = rows.len();
-            let mut w = vec![0.0; nh * nh * m];
-            for j in 0..nh {
-                for s in 0..=j {
-                    for (k, row) in rows.clone().enumerate() {
-                        let base = kv[row] * dt + kp[row] * dt * dt * (j - s) as f64;
-                        w[(j * nh + s) * m + k] = if s == j { 1.0 + base } else { base };
-                    }
-                }
-            }
-            let mut ww = vec![0.0; nh * nh * m];
-            for s in 0..nh {
-                for s2 in 0..nh {
-                    for k in 0..m {
-                        ww[(s * nh + s2) * m + k] =
-                            (s.max(s2)..nh).map(|j| w[(j * nh + s) * m + k] * w[(j * nh + s2) * m + k]).sum();
-                    }
-                }
-            }
-            // A placeholder H (R part only, positive definite) sizes the solver; the true H comes
-            // with the first step.
-            let mut h = DMatrix::zeros(nx, nx);
-            add_input_weight(&mut h, r_weights[l], n, nh);
-            let me = above * nh;
-            let a_eq = DMatrix::zeros(me, nx);
-            let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
-            let ns = 2 * n;
-            let (h_soft, c_soft) = soft_matrices(&h, &c, n_vel, n, cfg.soft.weight);
-            let a_eq_soft = DMatrix::zeros(me, nx + ns);
-            let soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
-            let mut f_soft = DVector::zeros(nx + ns);
-            f_soft.rows_mut(nx, ns).fill(cfg.soft.penalty);
-            let mut lb_soft = DVector::zeros(nx + ns);
-            let mut ub_soft = DVector::from_element(nx + ns, f64::INFINITY);
-            lb_soft.rows_mut(0, nx).copy_from(&lb);
-            ub_soft.rows_mut(0, nx).copy_from(&ub);
-            let name = if l < r {
-                format!("{}_level{}", cfg.name, l + 1)
-            } else {
-                format!("{}_null_damping", cfg.name)
-            };
-            levels.push(Level {
-                rows,
-                q_w: q_weights[l],
-                r_w: r_weights[l],
-                soft_name: format!("{name}_soft"),
-                name,
-                w,
-                ww,
-                h,
-                f: DVector::zeros(nx),
-                a_eq,
-                b_eq: DVector::zeros(me),
-                solver,
-                status: Status::Solved,
-                h_soft,
-                f_soft,
-                a_eq_soft,
-                c_soft,
-                l_soft: DVector::from_element(2 * n_rows, f64::NEG_INFINITY),
-                u_soft: DVector::from_element(2 * n_rows, f64::INFINITY),
-                lb_soft,
-                ub_soft,
-                soft_solver,
-                soft_status: None,
-                c: vec![0.0; nh * m],
-                solution: DVector::zeros(nx),
-                mode: QpMode::Hard,
-                iterations: 0,
-            });
+        for (l, range) in rows.ranges.iter().cloned().enumerate() {
+            let m = range.len();
+            levels.push(Level::new(&cfg, l, range, &rows, above, &c, &lb, &ub)?);
             above += m;
         }
+        let LevelRows { kp, kv, .. } = rows;
         let rows = kp.len();
         Ok(Self {
             kp,
