@@ -78,6 +78,73 @@ fn bad(field: String, value: String, reason: &str) -> ControlError {
     ControlError::Parameter { field, value, reason: reason.into() }
 }
 
+/// At least one task, levels from 1 with a task on every level up to the lowest, gains positive
+/// and finite; the number of levels r.
+fn check_levels_and_gains(specs: &[TaskSpec]) -> ControlResult<usize> {
+    if specs.is_empty() {
+        return Err(bad("tasks".into(), "[]".into(), "a task-space controller needs at least one task"));
+    }
+    let r = specs.iter().map(|s| s.level).max().unwrap_or(0);
+    for (i, s) in specs.iter().enumerate() {
+        let f = |k: &str| format!("tasks[{i}].{k}");
+        if s.level == 0 {
+            return Err(bad(f("level"), "0".into(), "levels start at 1 (the highest priority)"));
+        }
+        for (k, v) in [("stiffness", s.stiffness), ("damping", s.damping)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(f(k), v.to_string(), "must be finite and > 0"));
+            }
+        }
+    }
+    for level in 1..=r {
+        if !specs.iter().any(|s| s.level == level) {
+            return Err(bad("tasks.level".into(), level.to_string(), "no task on this level (levels 1 … r)"));
+        }
+    }
+    Ok(r)
+}
+
+/// Task `i` (`s`) on `model`: its frame or joints resolved, axes and joints checked, and its
+/// number of coordinates (at least one).
+fn resolve(model: &Model, i: usize, s: &TaskSpec) -> ControlResult<(Resolved, usize)> {
+    let n = model.nv();
+    let f = |k: &str| format!("tasks[{i}].{k}");
+    let frame =
+        |name: &str| model.frame_id(name).map_err(|e| bad(f("frame"), format!("\"{name}\""), &e.to_string()));
+    let (kind, m) = match &s.kind {
+        TaskKind::Position { frame: name, axes } => {
+            let id = frame(name)?;
+            let mut seen = [false; 3];
+            for &a in axes {
+                if a > 2 || seen[a] {
+                    return Err(bad(f("axes"), format!("{axes:?}"), "axes are 0, 1, 2 (x, y, z), each once"));
+                }
+                seen[a] = true;
+            }
+            (Resolved::Position { frame: id, axes: axes.clone() }, axes.len())
+        }
+        TaskKind::Orientation { frame: name } => (Resolved::Orientation { frame: frame(name)? }, 3),
+        TaskKind::Joint { joints } => {
+            let mut seen = vec![false; n];
+            for &j in joints {
+                if j >= n || seen[j] {
+                    return Err(bad(
+                        f("joints"),
+                        format!("{joints:?}"),
+                        &format!("joint indices are 0 … {}, each once", n - 1),
+                    ));
+                }
+                seen[j] = true;
+            }
+            (Resolved::Joint { joints: joints.clone() }, joints.len())
+        }
+    };
+    if m == 0 {
+        return Err(bad(f("kind"), format!("{:?}", s.kind), "a task needs at least one coordinate"));
+    }
+    Ok((kind, m))
+}
+
 impl Tasks {
     /// Check and resolve `specs` on `model`: frames and joints exist, axes are 0–2 without
     /// repeats, gains are positive and finite, levels run 1 … r with a task on every level, a task
@@ -85,30 +152,7 @@ impl Tasks {
     /// level could never be met).
     pub fn new(model: &Model, specs: &[TaskSpec]) -> ControlResult<Self> {
         let n = model.nv();
-        if specs.is_empty() {
-            return Err(bad("tasks".into(), "[]".into(), "a task-space controller needs at least one task"));
-        }
-        let r = specs.iter().map(|s| s.level).max().unwrap_or(0);
-        for (i, s) in specs.iter().enumerate() {
-            let f = |k: &str| format!("tasks[{i}].{k}");
-            if s.level == 0 {
-                return Err(bad(f("level"), "0".into(), "levels start at 1 (the highest priority)"));
-            }
-            for (k, v) in [("stiffness", s.stiffness), ("damping", s.damping)] {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(bad(f(k), v.to_string(), "must be finite and > 0"));
-                }
-            }
-        }
-        for level in 1..=r {
-            if !specs.iter().any(|s| s.level == level) {
-                return Err(bad(
-                    "tasks.level".into(),
-                    level.to_string(),
-                    "no task on this level (levels 1 … r)",
-                ));
-            }
-        }
+        let r = check_levels_and_gains(specs)?;
         let mut order: Vec<usize> = (0..specs.len()).collect();
         order.sort_by_key(|&i| specs[i].level); // stable: task order kept within a level
         let mut tasks = Vec::with_capacity(specs.len());
@@ -117,45 +161,7 @@ impl Tasks {
         let mut row = 0;
         for &i in &order {
             let s = &specs[i];
-            let f = |k: &str| format!("tasks[{i}].{k}");
-            let frame = |name: &str| {
-                model.frame_id(name).map_err(|e| bad(f("frame"), format!("\"{name}\""), &e.to_string()))
-            };
-            let (kind, m) = match &s.kind {
-                TaskKind::Position { frame: name, axes } => {
-                    let id = frame(name)?;
-                    let mut seen = [false; 3];
-                    for &a in axes {
-                        if a > 2 || seen[a] {
-                            return Err(bad(
-                                f("axes"),
-                                format!("{axes:?}"),
-                                "axes are 0, 1, 2 (x, y, z), each once",
-                            ));
-                        }
-                        seen[a] = true;
-                    }
-                    (Resolved::Position { frame: id, axes: axes.clone() }, axes.len())
-                }
-                TaskKind::Orientation { frame: name } => (Resolved::Orientation { frame: frame(name)? }, 3),
-                TaskKind::Joint { joints } => {
-                    let mut seen = vec![false; n];
-                    for &j in joints {
-                        if j >= n || seen[j] {
-                            return Err(bad(
-                                f("joints"),
-                                format!("{joints:?}"),
-                                &format!("joint indices are 0 … {}, each once", n - 1),
-                            ));
-                        }
-                        seen[j] = true;
-                    }
-                    (Resolved::Joint { joints: joints.clone() }, joints.len())
-                }
-            };
-            if m == 0 {
-                return Err(bad(f("kind"), format!("{:?}", s.kind), "a task needs at least one coordinate"));
-            }
+            let (kind, m) = resolve(model, i, s)?;
             let lv = levels[s.level - 1].get_or_insert(row..row);
             lv.end = row + m;
             tasks.push(Task { name: s.name.clone(), kind, rows: row..row + m });
