@@ -50,7 +50,11 @@ pub struct Done {
 #[macro_export]
 macro_rules! scenario_file {
     ($path:literal) => {
-        (concat!("scenarios/", $path, ".toml"), include_str!(concat!("../../../scenarios/", $path, ".toml")))
+        (
+            concat!("scenarios/", $path, ".toml"),
+            // From the manifest directory, so that it works in any module of the crate.
+            include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/", $path, ".toml")),
+        )
     };
 }
 

@@ -77,30 +77,55 @@ pub fn overlay(
     title: &str,
     out: &std::path::Path,
 ) -> Result<(), CliError> {
-    struct A<'a> {
-        runs: &'a [PathBuf],
-        labels: &'a [String],
-        columns: &'a [String],
-        from: f64,
-        to: Option<f64>,
-        title: &'a str,
-        out: &'a std::path::Path,
+    if !labels.is_empty() && labels.len() != runs.len() {
+        return Err(CliError::input(format!("--label given {} times for {} runs", labels.len(), runs.len())));
     }
-    let args = A { runs, labels, columns, from, to, title, out };
-    if !args.labels.is_empty() && args.labels.len() != args.runs.len() {
+    let (logs, names) = load_runs(runs, labels, columns)?;
+    // Runs may differ in length (a diverged run stops early) and in sampling period: plot all on
+    // the time base of the longest log.
+    let longest = logs.iter().enumerate().max_by_key(|(_, l)| l.len()).map(|(i, _)| i).unwrap_or(0);
+    let t_full = logs[longest].column("t").unwrap_or(&[]).to_vec();
+    let start = t_full.iter().position(|t| *t >= from).unwrap_or(0);
+    let end = to.map_or(t_full.len(), |to| t_full.partition_point(|t| *t <= to));
+    if end <= start {
         return Err(CliError::input(format!(
-            "--label given {} times for {} runs",
-            args.labels.len(),
-            args.runs.len()
+            "--from {from} --to {}: no samples in that window",
+            to.unwrap_or(f64::NAN)
         )));
     }
+    let t = &t_full[start..end];
+    let padded: Vec<Vec<Vec<f64>>> = logs.iter().map(|l| resample(l, columns, t)).collect();
+    let lines: Vec<Vec<f64>> = hlines.iter().map(|(_, v, _)| vec![*v; t.len()]).collect();
+    let panels: Vec<Panel> = columns
+        .iter()
+        .enumerate()
+        .map(|(j, c)| {
+            let mut series: Vec<Series> =
+                padded.iter().zip(&names).map(|(cols, n)| Series { name: n, values: &cols[j] }).collect();
+            for ((_, _, name), values) in hlines.iter().zip(&lines).filter(|((k, _, _), _)| *k == j) {
+                series.push(Series { name, values });
+            }
+            Panel { y_label: c, series }
+        })
+        .collect();
+    plot_panels(out, title, t, &panels).map_err(|e| CliError { code: 1, message: e.to_string() })?;
+    Ok(())
+}
+
+/// Each run's log (every column must be there) and its legend label: the given one, or the
+/// controller and scenario of its summary.json.
+fn load_runs(
+    runs: &[PathBuf],
+    labels: &[String],
+    columns: &[String],
+) -> Result<(Vec<RunLog>, Vec<String>), CliError> {
     let mut logs = Vec::new();
     let mut names = Vec::new();
-    for (k, r) in args.runs.iter().enumerate() {
+    for (k, r) in runs.iter().enumerate() {
         let (csv, summary) =
             if r.is_dir() { (r.join("log.csv"), Some(r.join("summary.json"))) } else { (r.clone(), None) };
         let log = RunLog::read_csv(&csv).map_err(CliError::input)?;
-        let label = match args.labels.get(k) {
+        let label = match labels.get(k) {
             Some(l) => l.clone(),
             None => summary
                 .and_then(|p| tdectl_files::read_to_string(&p, tdectl_files::Limit::State).ok())
@@ -114,7 +139,7 @@ pub fn overlay(
                 })
                 .unwrap_or_else(|| r.display().to_string()),
         };
-        for c in args.columns {
+        for c in columns {
             if log.column(c).is_none() {
                 return Err(CliError::input(format!(
                     "--columns {c}: no such column in {} (has {})",
@@ -126,60 +151,29 @@ pub fn overlay(
         logs.push(log);
         names.push(label);
     }
-    // Runs may differ in length (a diverged run stops early) and in sampling period: plot all on
-    // the time base of the longest log, each sampled at the last of its own samples at or before
-    // that time (zero-order hold, as the controller held it), NaN (a gap) past its end.
-    let longest = logs.iter().enumerate().max_by_key(|(_, l)| l.len()).map(|(i, _)| i).unwrap_or(0);
-    let t_full = logs[longest].column("t").unwrap_or(&[]).to_vec();
-    let start = t_full.iter().position(|t| *t >= args.from).unwrap_or(0);
-    let end = args.to.map_or(t_full.len(), |to| t_full.partition_point(|t| *t <= to));
-    if end <= start {
-        return Err(CliError::input(format!(
-            "--from {} --to {}: no samples in that window",
-            args.from,
-            args.to.unwrap_or(f64::NAN)
-        )));
-    }
-    let t = &t_full[start..end];
-    let padded: Vec<Vec<Vec<f64>>> = logs
+    Ok((logs, names))
+}
+
+/// A log's columns on the time base `t`: each sample is the last of the log's own at or before
+/// that time (zero-order hold, as the controller held it), NaN (a gap) past its end.
+fn resample(l: &RunLog, columns: &[String], t: &[f64]) -> Vec<Vec<f64>> {
+    let own_t = l.column("t").unwrap_or(&[]);
+    let period = if own_t.len() > 1 { own_t[1] - own_t[0] } else { 0.0 };
+    columns
         .iter()
-        .map(|l| {
-            let own_t = l.column("t").unwrap_or(&[]);
-            let period = if own_t.len() > 1 { own_t[1] - own_t[0] } else { 0.0 };
-            args.columns
-                .iter()
-                .map(|c| {
-                    let v = l.column(c).unwrap_or(&[]);
-                    t.iter()
-                        .map(|&tt| {
-                            let k = own_t.partition_point(|&x| x <= tt + 1e-9);
-                            let past_end = own_t.last().map_or(true, |&e| tt > e + period);
-                            if k == 0 || past_end {
-                                f64::NAN
-                            } else {
-                                v.get(k - 1).copied().unwrap_or(f64::NAN)
-                            }
-                        })
-                        .collect()
+        .map(|c| {
+            let v = l.column(c).unwrap_or(&[]);
+            t.iter()
+                .map(|&tt| {
+                    let k = own_t.partition_point(|&x| x <= tt + 1e-9);
+                    let past_end = own_t.last().map_or(true, |&e| tt > e + period);
+                    if k == 0 || past_end {
+                        f64::NAN
+                    } else {
+                        v.get(k - 1).copied().unwrap_or(f64::NAN)
+                    }
                 })
                 .collect()
         })
-        .collect();
-    let lines: Vec<Vec<f64>> = hlines.iter().map(|(_, v, _)| vec![*v; t.len()]).collect();
-    let panels: Vec<Panel> = args
-        .columns
-        .iter()
-        .enumerate()
-        .map(|(j, c)| {
-            let mut series: Vec<Series> =
-                padded.iter().zip(&names).map(|(cols, n)| Series { name: n, values: &cols[j] }).collect();
-            for ((_, _, name), values) in hlines.iter().zip(&lines).filter(|((k, _, _), _)| *k == j) {
-                series.push(Series { name, values });
-            }
-            Panel { y_label: c, series }
-        })
-        .collect();
-    plot_panels(args.out, args.title, t, &panels)
-        .map_err(|e| CliError { code: 1, message: e.to_string() })?;
-    Ok(())
+        .collect()
 }

@@ -338,6 +338,64 @@ fn robot_report(name: &str, args: &Args) -> Result<Value, CliError> {
     }))
 }
 
+/// One robot of the tour: its joints, the TDE condition for the dissertation's M̄, the speed of
+/// its dynamics.
+fn print_robot(r: &Value, samples: usize) {
+    outln!(
+        "== {} ({} DoF, tool frame '{}', moving mass {:.2} kg)",
+        r["robot"].as_str().unwrap(),
+        r["dof"],
+        r["tool_frame"].as_str().unwrap(),
+        r["moving_mass_kg"].as_f64().unwrap()
+    );
+    outln!(
+        "   {:<8} {:>18} {:>10} {:>8} {:>9} {:>7} {:>7}",
+        "joint",
+        "position (deg)",
+        "vel (°/s)",
+        "effort",
+        "armature",
+        "visc",
+        "coul"
+    );
+    for j in r["joints"].as_array().unwrap() {
+        let p = &j["position_limits_deg"];
+        outln!(
+            "   {:<8} {:>8.1} … {:>7.1} {:>10.1} {:>8.1} {:>9.3} {:>7.2} {:>7.2}",
+            j["name"].as_str().unwrap(),
+            p[0].as_f64().unwrap(),
+            p[1].as_f64().unwrap(),
+            j["velocity_limit_deg_s"].as_f64().unwrap(),
+            j["effort_limit"].as_f64().unwrap(),
+            j["armature"].as_f64().unwrap(),
+            j["viscous_friction"].as_f64().unwrap(),
+            j["coulomb_friction"].as_f64().unwrap()
+        );
+    }
+    outln!("   TDE condition, max ρ(I − M(q)⁻¹M̄) over {} random configurations (< 1 needed):", samples);
+    for t in r["tde_condition"].as_array().unwrap() {
+        let verdict = if t["stable"].as_bool().unwrap() {
+            "ok".to_string()
+        } else {
+            format!("VIOLATED in {:.1}% of them", 100.0 * t["fraction_violated"].as_f64().unwrap())
+        };
+        outln!(
+            "     {:<70} payload {:.1} kg: {:.3} {verdict}",
+            t["m_bar"].as_str().unwrap(),
+            t["payload_kg"].as_f64().unwrap(),
+            t["max_spectral_radius"].as_f64().unwrap(),
+        );
+    }
+    let tm = &r["timing"];
+    outln!(
+        "   dynamics per call: RNEA {:.0} ns, CRBA {:.0} ns, ABA {:.0} ns, frame Jacobian {:.0} ns\n",
+        tm["rnea_ns"].as_f64().unwrap(),
+        tm["crba_ns"].as_f64().unwrap(),
+        tm["aba_ns"].as_f64().unwrap(),
+        tm["frame_jacobian_ns"].as_f64().unwrap()
+    );
+}
+
 pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     if args.samples == 0 {
         return Err(CliError::input("--samples 0: need at least one configuration"));
@@ -384,62 +442,7 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     outln!("simulator with a PD test controller, and Chapters 2–4 (Table 2.1; Table 3.2 and Scenarios 1–5;");
     outln!("Tables 4.3 and 4.4) reproduced in simulation beside the dissertation's numbers.\n");
     for r in &reports {
-        outln!(
-            "== {} ({} DoF, tool frame '{}', moving mass {:.2} kg)",
-            r["robot"].as_str().unwrap(),
-            r["dof"],
-            r["tool_frame"].as_str().unwrap(),
-            r["moving_mass_kg"].as_f64().unwrap()
-        );
-        outln!(
-            "   {:<8} {:>18} {:>10} {:>8} {:>9} {:>7} {:>7}",
-            "joint",
-            "position (deg)",
-            "vel (°/s)",
-            "effort",
-            "armature",
-            "visc",
-            "coul"
-        );
-        for j in r["joints"].as_array().unwrap() {
-            let p = &j["position_limits_deg"];
-            outln!(
-                "   {:<8} {:>8.1} … {:>7.1} {:>10.1} {:>8.1} {:>9.3} {:>7.2} {:>7.2}",
-                j["name"].as_str().unwrap(),
-                p[0].as_f64().unwrap(),
-                p[1].as_f64().unwrap(),
-                j["velocity_limit_deg_s"].as_f64().unwrap(),
-                j["effort_limit"].as_f64().unwrap(),
-                j["armature"].as_f64().unwrap(),
-                j["viscous_friction"].as_f64().unwrap(),
-                j["coulomb_friction"].as_f64().unwrap()
-            );
-        }
-        outln!(
-            "   TDE condition, max ρ(I − M(q)⁻¹M̄) over {} random configurations (< 1 needed):",
-            args.samples
-        );
-        for t in r["tde_condition"].as_array().unwrap() {
-            let verdict = if t["stable"].as_bool().unwrap() {
-                "ok".to_string()
-            } else {
-                format!("VIOLATED in {:.1}% of them", 100.0 * t["fraction_violated"].as_f64().unwrap())
-            };
-            outln!(
-                "     {:<70} payload {:.1} kg: {:.3} {verdict}",
-                t["m_bar"].as_str().unwrap(),
-                t["payload_kg"].as_f64().unwrap(),
-                t["max_spectral_radius"].as_f64().unwrap(),
-            );
-        }
-        let tm = &r["timing"];
-        outln!(
-            "   dynamics per call: RNEA {:.0} ns, CRBA {:.0} ns, ABA {:.0} ns, frame Jacobian {:.0} ns\n",
-            tm["rnea_ns"].as_f64().unwrap(),
-            tm["crba_ns"].as_f64().unwrap(),
-            tm["aba_ns"].as_f64().unwrap(),
-            tm["frame_jacobian_ns"].as_f64().unwrap()
-        );
+        print_robot(r, args.samples);
     }
     for (summary, dir) in &runs {
         out!("{}", describe(summary, dir));

@@ -80,7 +80,31 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     if args.jobs == Some(0) {
         return Err(CliError::input("--jobs 0: need at least one"));
     }
-    // Load and check every run first: a bad file or value starts nothing.
+    let runs = load_all(args)?;
+    let inputs: Vec<PathBuf> = runs.iter().flat_map(|(l, _)| input_files(l)).collect();
+    let out = OutputDir::create(&args.out, "sweep", &inputs)?;
+    let results = run_all(args, &runs, &out)?;
+    let csv = table_csv(&results);
+    let table = json!({ "runs": results });
+    let out_err = |e: tdectl_experiments::LogError| CliError { code: 1, message: e.to_string() };
+    write_atomically(&out.path().join("sweep.csv"), csv.as_bytes()).map_err(out_err)?;
+    write_atomically(
+        &out.path().join("sweep.json"),
+        serde_json::to_string_pretty(&table).expect("json").as_bytes(),
+    )
+    .map_err(out_err)?;
+    out.commit()?;
+    if args.json {
+        outln!("{}", serde_json::to_string_pretty(&table).expect("json"));
+    } else {
+        out!("{csv}");
+        errln!("wrote {} and sweep.json", args.out.join("sweep.csv").display());
+    }
+    Ok(crate::Outcome::all(results.iter().map(|r| r["healthy"] == true)))
+}
+
+/// Every run of the sweep, loaded and checked first: a bad file or value starts nothing.
+fn load_all(args: &Args) -> Result<Vec<(LoadedScenario, Vec<String>)>, CliError> {
     let mut runs: Vec<(LoadedScenario, Vec<String>)> = Vec::new();
     for path in &args.scenarios {
         for combo in combinations(&args.vary)? {
@@ -94,8 +118,15 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
             runs.push((loaded, combo));
         }
     }
-    let inputs: Vec<PathBuf> = runs.iter().flat_map(|(l, _)| input_files(l)).collect();
-    let out = OutputDir::create(&args.out, "sweep", &inputs)?;
+    Ok(runs)
+}
+
+/// The runs in parallel, `--jobs` at a time, with a progress bar: one JSON row each.
+fn run_all(
+    args: &Args,
+    runs: &[(LoadedScenario, Vec<String>)],
+    out: &OutputDir,
+) -> Result<Vec<serde_json::Value>, CliError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()
@@ -127,7 +158,11 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
             .collect()
     });
     bar.finish_and_clear();
-    // The table: one row per run, RMS per coordinate in columns.
+    Ok(results)
+}
+
+/// The table: one row per run, RMS per coordinate in columns.
+fn table_csv(results: &[serde_json::Value]) -> String {
     let coords: Vec<String> = results
         .iter()
         .filter_map(|r| r["coordinates"].as_array())
@@ -144,7 +179,7 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
         csv += &format!(",rms_{c}");
     }
     csv += ",step_p50_us,step_p99_us\n";
-    for r in &results {
+    for r in results {
         let field = |v: &serde_json::Value| v.as_str().unwrap_or("").replace([',', '\n'], ";");
         let overrides: Vec<String> = r["overrides"].as_array().into_iter().flatten().map(field).collect();
         let warnings: Vec<String> =
@@ -170,20 +205,5 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
             r["step_time_us"]["p99"].as_f64().map_or(String::new(), |v| v.to_string())
         );
     }
-    let table = json!({ "runs": results });
-    let out_err = |e: tdectl_experiments::LogError| CliError { code: 1, message: e.to_string() };
-    write_atomically(&out.path().join("sweep.csv"), csv.as_bytes()).map_err(out_err)?;
-    write_atomically(
-        &out.path().join("sweep.json"),
-        serde_json::to_string_pretty(&table).expect("json").as_bytes(),
-    )
-    .map_err(out_err)?;
-    out.commit()?;
-    if args.json {
-        outln!("{}", serde_json::to_string_pretty(&table).expect("json"));
-    } else {
-        out!("{csv}");
-        errln!("wrote {} and sweep.json", args.out.join("sweep.csv").display());
-    }
-    Ok(crate::Outcome::all(results.iter().map(|r| r["healthy"] == true)))
+    csv
 }

@@ -20,10 +20,10 @@ fn table21_run(cn: &str, g: u32) -> String {
 /// Every controller of Table 2.1 at every payload.
 pub(super) fn table21_jobs(o: &[String]) -> Vec<Job> {
     let files = [
-        scenario!("ch2/table2.1-abs"),
-        scenario!("ch2/table2.1-asmc"),
-        scenario!("ch2/table2.1-ibs"),
-        scenario!("ch2/table2.1-aismc"),
+        crate::scenario_file!("ch2/table2.1-abs"),
+        crate::scenario_file!("ch2/table2.1-asmc"),
+        crate::scenario_file!("ch2/table2.1-ibs"),
+        crate::scenario_file!("ch2/table2.1-aismc"),
     ];
     let mut v = Vec::new();
     for (c, f) in TABLE21_CONTROLLERS.into_iter().zip(files) {
@@ -149,7 +149,7 @@ const LQR_RUNS: [&str; 4] = ["ch2-lqr-lqr-k3", "ch2-lqr-lqr-k8", "ch2-lqr-nolqr-
 
 /// AISMC with and without LQR at k₁ = k₂ = 3 and 8.
 pub(super) fn lqr_jobs(o: &[String]) -> Vec<Job> {
-    let f = scenario!("ch2/lqr");
+    let f = crate::scenario_file!("ch2/lqr");
     let mut v = Vec::new();
     for lqr in [true, false] {
         for k in [3, 8] {
@@ -241,7 +241,7 @@ fn lqr_claims(c: &Ctx, rms: &HashMap<&str, Vec<f64>>) -> Table {
 
 /// The proposed PSDBF at ϖ = 0.5, 0.0004, 0.0002 and the one of [88] at ϖ = 0.02.
 pub(super) fn barrier_jobs(o: &[String]) -> Vec<Job> {
-    let f = scenario!("ch2/barrier-proposed");
+    let f = crate::scenario_file!("ch2/barrier-proposed");
     let mut v: Vec<Job> = ["0.5", "0.0004", "0.0002"]
         .iter()
         .map(|b| {
@@ -252,7 +252,7 @@ pub(super) fn barrier_jobs(o: &[String]) -> Vec<Job> {
             )
         })
         .collect();
-    v.push(Job::new("ch2-barrier-psdbf88-0.02", scenario!("ch2/barrier-psdbf88"), o));
+    v.push(Job::new("ch2-barrier-psdbf88-0.02", crate::scenario_file!("ch2/barrier-psdbf88"), o));
     v
 }
 

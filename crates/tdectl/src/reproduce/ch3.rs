@@ -13,9 +13,9 @@ const S1_CONTROLLERS: [&str; 3] = ["tdc", "tsmc", "impc"];
 /// TDC, TSMC and IMPC on the joint sinusoids.
 pub(super) fn scenario1_jobs(o: &[String]) -> Vec<Job> {
     vec![
-        Job::new("ch3-s1-tdc", scenario!("ch3/s1-tdc"), o),
-        Job::new("ch3-s1-tsmc", scenario!("ch3/s1-tsmc"), o),
-        Job::new("ch3-s1-impc", scenario!("ch3/s1-impc"), o),
+        Job::new("ch3-s1-tdc", crate::scenario_file!("ch3/s1-tdc"), o),
+        Job::new("ch3-s1-tsmc", crate::scenario_file!("ch3/s1-tsmc"), o),
+        Job::new("ch3-s1-impc", crate::scenario_file!("ch3/s1-impc"), o),
     ]
 }
 
@@ -146,7 +146,7 @@ struct Limits {
 /// Scenario 2: the torque limit 2 N·m (Fig. 3.4).
 const S2: Limits = Limits {
     run: "ch3-s2-impc",
-    file: scenario!("ch3/s2-impc"),
+    file: crate::scenario_file!("ch3/s2-impc"),
     label: "S2",
     figure: "ch3-s2.png",
     q: 2.0,
@@ -159,7 +159,7 @@ const S2: Limits = Limits {
 /// Scenario 3: the position limit 1.1 rad (Fig. 3.5).
 const S3: Limits = Limits {
     run: "ch3-s3-impc",
-    file: scenario!("ch3/s3-impc"),
+    file: crate::scenario_file!("ch3/s3-impc"),
     label: "S3",
     figure: "ch3-s3.png",
     q: 1.1,
@@ -172,7 +172,7 @@ const S3: Limits = Limits {
 /// Scenario 4: the velocity limit 0.8 rad/s (Fig. 3.6).
 const S4: Limits = Limits {
     run: "ch3-s4-impc",
-    file: scenario!("ch3/s4-impc"),
+    file: crate::scenario_file!("ch3/s4-impc"),
     label: "S4",
     figure: "ch3-s4.png",
     q: 2.0,
@@ -185,7 +185,7 @@ const S4: Limits = Limits {
 /// Scenario 5: 1.1 rad and 2 N·m at once (Fig. 3.7).
 const S5: Limits = Limits {
     run: "ch3-s5-impc",
-    file: scenario!("ch3/s5-impc"),
+    file: crate::scenario_file!("ch3/s5-impc"),
     label: "S5",
     figure: "ch3-s5.png",
     q: 1.1,
@@ -229,7 +229,7 @@ pub(super) fn scenario5(c: &Ctx) -> Section {
 
 /// Scenario 1's IMPC (the figure's reference) and the scenario's.
 fn limits_jobs(l: &Limits, o: &[String]) -> Vec<Job> {
-    vec![Job::new("ch3-s1-impc", scenario!("ch3/s1-impc"), o), Job::new(l.run, l.file, o)]
+    vec![Job::new("ch3-s1-impc", crate::scenario_file!("ch3/s1-impc"), o), Job::new(l.run, l.file, o)]
 }
 
 /// Table 3.1: IMPC keeps the tightened limits; the excess beyond each, and the scenario beside
@@ -320,7 +320,8 @@ fn limits_table(l: &Limits, c: &Ctx) -> Table {
 /// Scenarios 1 and 3 with the horizons N = 8, 12, 15.
 pub(super) fn horizons_jobs(o: &[String]) -> Vec<Job> {
     let mut v = Vec::new();
-    for (s, f) in [("s1", scenario!("ch3/s1-impc")), ("s3", scenario!("ch3/s3-impc"))] {
+    for (s, f) in [("s1", crate::scenario_file!("ch3/s1-impc")), ("s3", crate::scenario_file!("ch3/s3-impc"))]
+    {
         for n in [8, 12, 15] {
             v.push(Job::new(format!("ch3-s6-{s}-n{n}"), f, &with(o, &[&format!("controller.horizon={n}")])));
         }
@@ -388,7 +389,7 @@ pub(super) fn sampling_periods_jobs(o: &[String]) -> Vec<Job> {
         .iter()
         .map(|ms| {
             let t = format!("sample_time={}", *ms as f64 / 1000.0);
-            Job::new(format!("ch3-ts-{ms}ms"), scenario!("ch3/s1-impc"), &with(o, &[&t]))
+            Job::new(format!("ch3-ts-{ms}ms"), crate::scenario_file!("ch3/s1-impc"), &with(o, &[&t]))
         })
         .collect()
 }

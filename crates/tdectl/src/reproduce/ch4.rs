@@ -294,7 +294,7 @@ pub(super) fn iiwa(c: &Ctx) -> Section {
     let d = c.data;
     sec.claim = Some(format!("{}: {}", d.str("ch4_iiwa", "source"), d.str("ch4_iiwa", "claim")));
     let mut t = Table {
-        caption: "iiwa14 on RT4. Verdicts: OSF, TDEOSF, HQP unstable or unable to run (status not ok); HIMPC runs with level-1 RMS below 1 mm. The last two rows are an analysis run and a labelled variant, not the dissertation's.".into(),
+        caption: "iiwa14 on RT4. Verdicts: OSF, TDEOSF, HQP unstable or unable to run (diverged or failed); HIMPC runs with level-1 RMS below 1 mm. The last two rows are an analysis run and a labelled variant, not the dissertation's.".into(),
         header: vec!["controller".into(), "status".into(), "TCP RMS x, y, z (m)".into(), "velocity excess (rad/s)".into()],
         rows: vec![],
     };

@@ -11,18 +11,6 @@
 //! functions live in one module per chapter (`ch2`, `ch3`, `ch4`); the report's parts and writers
 //! in `report`. Adding an experiment is adding its two functions and its entry.
 
-/// A compiled-in scenario file, (repository path, text), as `crate::scenario_file!` gives it. That
-/// one includes its text relative to the file naming it, which only works from `src/`; this one
-/// includes it from the crate's manifest directory, so it works from this folder too.
-macro_rules! scenario {
-    ($path:literal) => {
-        (
-            concat!("scenarios/", $path, ".toml"),
-            include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/", $path, ".toml")),
-        )
-    };
-}
-
 mod ch2;
 mod ch3;
 mod ch4;
