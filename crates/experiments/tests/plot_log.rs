@@ -8,9 +8,6 @@ use std::path::{Path, PathBuf};
 use tdectl_experiments::log::{write_atomically, write_atomically_with, LogError, RunLog};
 use tdectl_experiments::plot::{plot_panels, plot_xy, Panel, PlotError, Series};
 
-#[global_allocator]
-static ALLOC: tdectl_testkit::CountingAllocator = tdectl_testkit::CountingAllocator;
-
 /// A fresh, empty folder for one test's outputs (kept afterwards, to be looked at).
 fn out_dir(test: &str) -> PathBuf {
     let dir = std::env::temp_dir().join("tdectl-experiments-tests").join(test);

@@ -1,10 +1,7 @@
 //! No algorithm allocates once `Data` exists: a counting global allocator around the calls.
 
 use tdectl_model::*;
-use tdectl_testkit::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use tdectl_testkit::allocations_in;
 
 fn exercise(name: &str) {
     let mut model = robots::load(name).unwrap();

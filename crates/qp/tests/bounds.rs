@@ -1,16 +1,11 @@
 //! Simple bounds (`solve_with_bounds`): same answer as identity rows of C, agreement with
 //! Clarabel, no allocation, rejected bad bounds.
 
-mod common;
-
-use common::{clarabel, random_feasible, random_vector, Qp};
+use crate::common::{clarabel, random_feasible, random_vector, Qp};
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tdectl_qp::{Active, InputError, Settings, Side, Solver, Status};
-
-#[global_allocator]
-static ALLOC: tdectl_testkit::CountingAllocator = tdectl_testkit::CountingAllocator;
 
 /// A random feasible problem with general rows plus simple bounds (some infinite, some one-sided,
 /// some lb = ub) around a point feasible for the rows, and the same problem with the bounds

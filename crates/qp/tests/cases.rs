@@ -1,15 +1,10 @@
 //! Infeasible, degenerate and invalid problems; iteration limit; constraint updates; no allocation.
 
-mod common;
-
-use common::{clarabel, kkt, random_feasible, random_matrix, random_spd, random_vector, Qp};
+use crate::common::{clarabel, kkt, random_feasible, random_matrix, random_spd, random_vector, Qp};
 use nalgebra::{dmatrix, dvector, DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tdectl_qp::{Active, InputError, Settings, Side, Solver, Status};
-
-#[global_allocator]
-static ALLOC: tdectl_testkit::CountingAllocator = tdectl_testkit::CountingAllocator;
 
 fn solve(qp: &Qp) -> (Solver, Status) {
     let mut s = Solver::new(&qp.h, &qp.a_eq, &qp.c, Settings::default()).unwrap();

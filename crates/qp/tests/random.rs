@@ -1,8 +1,6 @@
 //! ≥ 1000 random feasible problems against Clarabel, with KKT checks and warm starts.
 
-mod common;
-
-use common::{clarabel, kkt, random_feasible, random_vector, Qp};
+use crate::common::{clarabel, kkt, random_feasible, random_vector, Qp};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tdectl_qp::{Settings, Solver, Status};

@@ -1,17 +1,12 @@
 //! `Solver::update_hessian`: a solver moved to a new H solves as a fresh one does (warm start
 //! kept), rejects a bad H until a good one comes, and allocates nothing.
 
-mod common;
-
-use common::{random_feasible, random_spd};
+use crate::common::{random_feasible, random_spd};
 use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tdectl_qp::{InputError, Settings, Solver, Status};
-use tdectl_testkit::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use tdectl_testkit::allocations_in;
 
 #[test]
 fn a_new_hessian_solves_like_a_fresh_solver() {

@@ -16,10 +16,7 @@ use tdectl_control::{Controller, JointTarget, Measurement, ReferenceSample};
 use tdectl_model::{robots, Model};
 use tdectl_sim::reference::JointSinusoid;
 use tdectl_sim::*;
-use tdectl_testkit::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use tdectl_testkit::allocations_in;
 
 const LIMIT: f64 = 10.0;
 const DURATION: f64 = 10.0;

@@ -8,10 +8,7 @@ use tdectl_control::{Controller, Measurement, ReferenceSample};
 use tdectl_model::{robots, Model};
 use tdectl_sim::reference::{Reference, Rt1, Rt2, Rt3, Rt4, Rt4Params};
 use tdectl_sim::*;
-use tdectl_testkit::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use tdectl_testkit::allocations_in;
 
 const TS: f64 = 1e-3;
 

@@ -4,10 +4,7 @@
 use tdectl_control::impc::{Impc, ImpcConfig};
 use tdectl_control::{Controller, Measurement, ReferenceSample};
 use tdectl_sim::reference::{JointSinusoid, Reference};
-use tdectl_testkit::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use tdectl_testkit::allocations_in;
 
 const TS: f64 = 1e-3;
 

@@ -3,10 +3,7 @@
 
 use tdectl_model::{robots, Model, ModelError};
 use tdectl_sim::{Friction, Plant, PlantSettings, SimError};
-use tdectl_testkit::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use tdectl_testkit::allocations_in;
 
 fn frictionless(model: &Model) -> PlantSettings {
     PlantSettings { friction: Friction::none(model.nv()), ..PlantSettings::for_model(model) }

@@ -13,10 +13,7 @@ use tdectl_sim::reference::{
     PlanarCircleParams, Reference, ReferenceError, Rt1, Rt2, Rt3, Rt3Params, Rt4, Rt4Params, SetPoint,
     WaypointProfile,
 };
-use tdectl_testkit::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use tdectl_testkit::allocations_in;
 
 /// Finite-difference step.
 const H: f64 = 1e-5;

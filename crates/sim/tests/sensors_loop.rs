@@ -6,10 +6,7 @@ use tdectl_control::{ControlResult, Controller, JointTarget, Measurement, Refere
 use tdectl_model::{robots, Payload};
 use tdectl_sim::reference::Reference;
 use tdectl_sim::*;
-use tdectl_testkit::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use tdectl_testkit::allocations_in;
 
 #[test]
 fn encoder_quantization_rounds_to_the_nearest_count() {

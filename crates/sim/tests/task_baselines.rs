@@ -18,10 +18,7 @@ use tdectl_control::{Controller, Measurement, ReferenceSample, TaskKind};
 use tdectl_model::{robots, Model};
 use tdectl_sim::reference::{Reference, Rt1, Rt2, Rt3, Rt4};
 use tdectl_sim::*;
-use tdectl_testkit::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use tdectl_testkit::allocations_in;
 
 const PLANAR_LIMIT: f64 = 4.0;
 const M_BAR: f64 = 0.033;

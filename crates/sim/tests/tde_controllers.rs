@@ -6,10 +6,7 @@ use tdectl_control::Controller;
 use tdectl_model::{robots, Model};
 use tdectl_sim::reference::{JointSinusoid, SetPoint};
 use tdectl_sim::*;
-use tdectl_testkit::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use tdectl_testkit::allocations_in;
 
 const ROTOR: &str = r#"<robot name="rotor">
   <link name="base"/>

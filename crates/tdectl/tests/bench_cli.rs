@@ -1,8 +1,7 @@
 //! `tdectl bench`: JSON fields, QP iterations for IMPC and none for PD, bad input exits with 2
 //! and a message naming the field and value, nothing written.
 
-mod common;
-use common::{assert_bad_input, root, tdectl};
+use crate::common::{assert_bad_input, root, tdectl};
 use serde_json::Value;
 use std::process::Command;
 

@@ -1,8 +1,7 @@
 //! The `tdectl` binary: `inspect` agrees with the Pinocchio fixtures; bad input exits with 2 and
 //! a message naming the field and value, with nothing on stdout.
 
-mod common;
-use common::{assert_bad_input, root, tdectl};
+use crate::common::{assert_bad_input, root, tdectl};
 use serde_json::Value;
 use std::path::PathBuf;
 

@@ -8,8 +8,7 @@
 //! And a user's project (files, folders, links, an old run holding the user's notes): every
 //! writing command pointed at any of them is refused with exit code 2, and every byte survives.
 
-mod common;
-use common::{assert_bad_input, root, tdectl};
+use crate::common::{assert_bad_input, root, tdectl};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

@@ -1,8 +1,7 @@
 //! `tdectl faults --json`: every fault against every controller (3 s runs, watchdog holding):
 //! no command is ever non-finite or beyond its limit, and every cell has an outcome.
 
-mod common;
-use common::tdectl;
+use crate::common::tdectl;
 use serde_json::Value;
 
 #[test]

@@ -2,8 +2,7 @@
 //! a page and figures per experiment), every experiment is there with tables whose rows carry a
 //! verdict and numbers from the run; bad input stops before any run.
 
-mod common;
-use common::{assert_bad_input, tdectl};
+use crate::common::{assert_bad_input, tdectl};
 use serde_json::Value;
 
 fn scratch(name: &str) -> std::path::PathBuf {

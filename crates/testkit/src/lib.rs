@@ -138,3 +138,39 @@ pub fn clarabel_solve(qp: QpRef<'_>) -> Option<nalgebra::DVector<f64>> {
     }
     None
 }
+
+/// Asserts that every test file of a crate is compiled into its one integration-test binary.
+///
+/// Each crate builds its `tests/*.rs` as modules of `tests/main.rs` (one link instead of one per
+/// file), with `autotests = false` so cargo does not also build each file alone. A file in
+/// `tests/` (or a folder with a `mod.rs`) that `main.rs` does not declare with `mod name;` would
+/// never run; a test in `main.rs` calls this with `env!("CARGO_MANIFEST_DIR")` and
+/// `include_str!("main.rs")`.
+#[track_caller]
+pub fn assert_every_test_file_is_a_module(manifest_dir: &str, main_rs: &str) {
+    let dir = std::path::Path::new(manifest_dir).join("tests");
+    let declared: Vec<&str> =
+        main_rs.lines().filter_map(|l| l.trim().strip_prefix("mod ")?.strip_suffix(';')).collect();
+    let mut missing = Vec::new();
+    for entry in std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())) {
+        let path = entry.expect("a readable tests/ entry").path();
+        let name = if path.is_dir() && path.join("mod.rs").is_file() {
+            path.file_name()
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            path.file_stem()
+        } else {
+            None
+        };
+        if let Some(name) = name.and_then(|n| n.to_str()) {
+            if name != "main" && !declared.contains(&name) {
+                missing.push(name.to_string());
+            }
+        }
+    }
+    missing.sort();
+    assert!(
+        missing.is_empty(),
+        "{}: not declared in tests/main.rs, so never run: {missing:?}",
+        dir.display()
+    );
+}

@@ -1,4 +1,4 @@
-//! Shared by the CLI test binaries: the repository root, running the binary, and the bad-input
+//! Shared by the CLI test modules: the repository root, running the binary, and the bad-input
 //! check (exit 2, a message naming what was wrong, nothing on stdout, no panic).
 #![allow(dead_code)]
 
