@@ -201,6 +201,11 @@ fn asmc_and_tsmc_track_with_quantized_encoders() {
         assert_rms_below(&config.name, &r, bound);
         assert_eq!(r.names[..6], ["s1", "s2", "s3", "k_hat1", "k_hat2", "k_hat3"]);
         assert!(r.diagnostics.iter().all(|d| d[3..6].iter().all(|k| *k >= config.k_min && k.is_finite())));
+        // [29]'s law pulls the gain back inside the bound in inverse proportion to |s|: it stays
+        // bounded under quantization (a decrease in proportion to |s| lets it run away to
+        // hundreds of rad/s² within 10 s in Ch. 3).
+        let k_max = r.diagnostics.iter().flat_map(|d| d[3..6].iter().copied()).fold(0.0, f64::max);
+        assert!(k_max < 10.0, "{}: the switching gain reached {k_max} rad/s²", config.name);
         let st = sliding(&r, &config);
         if config.name == "asmc" {
             // The measured s cannot sit inside ε̄ (1–2 ×10⁻³ rad/s): the q̇ estimate alone is
@@ -219,12 +224,18 @@ fn asmc_sliding_variables_stay_within_a_few_bounds_with_ideal_encoders() {
         let r = run_with(asmc(config.clone()), true, SensorSettings::ideal(3));
         assert_rms_below(&format!("{} (ideal encoders)", config.name), &r, [0.05, 0.05, 0.05]);
         let st = sliding(&r, &config);
-        if config.name == "asmc" {
-            for i in 0..3 {
-                let (measured, true_state) = st.within_3[i];
-                assert!(measured > 0.9 && true_state > 0.9, "joint {i}: {:?}", st.within_3[i]);
-            }
+        for i in 0..3 {
+            // The median |s| stays within a few bounds, measured and true (the gain, falling fast
+            // inside the bound, lets s leave it now and then: p90 up to ≈ 7ε̄ in Ch. 2).
+            let (measured, true_state) = (st.measured[i].0, st.true_state[i].0);
+            assert!(measured < 3.0 && true_state < 3.0, "{} joint {i}: {:?}", config.name, st.measured[i]);
         }
+        let k_end = &r.diagnostics.last().unwrap()[3..6];
+        assert!(
+            k_end.iter().all(|k| *k < 0.1),
+            "{}: the gain did not come back down: {k_end:?}",
+            config.name
+        );
     }
 }
 

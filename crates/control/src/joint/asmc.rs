@@ -9,10 +9,15 @@
 //! - Switching term u_s = K̂ ⊙ sgn(s) (elementwise, sgn(0) = 0): s > 0 means e too large in the
 //!   positive direction, and u_s then pushes q up, entering like K_P e; ṡ = −K̂ sgn(s) − ε drives
 //!   s to zero once K̂ > |ε|.
-//! - Adaptive gain per joint K̂̇ = (ϕ/α)·|s|·sgn(|s| − ε̄) with the setting bound ε̄: the gain
-//!   grows while |s| is outside the bound and shrinks inside it (the behaviour Sec. 2.4.1 and
-//!   Remark 9 describe: "fluctuations around the setting bound"). The dissertation says its ϕ
-//!   corresponds to ϕᵢ/αᵢ of \[29\]; here α and ϕ are kept separate and only their ratio matters.
+//! - Adaptive gain per joint, the law of \[29\] (Baek, Jin and Han, "A New Adaptive Sliding-Mode
+//!   Control Scheme for Application to Robot Manipulators", IEEE Trans. Ind. Electron. 2016 —
+//!   identified from the dissertation's description: TDE plus pole placement, λ = 8, "ϕ
+//!   corresponds to ϕᵢ/αᵢ in \[29\]"): outside the setting bound the gain grows in proportion to
+//!   |s|, inside it falls in inverse proportion to |s| — "the derivatives of the adaptive gains are
+//!   inversely proportional to the sliding variables" near the manifold, the shape of the
+//!   dissertation's own (2.30):
+//!   K̂̇ = (ϕ/α)·|s| for |s| > ε̄,  K̂̇ = −(ϕ/α) / max(|s|, ι) for |s| ≤ ε̄,
+//!   with ι > 0 (default 10⁻⁵ rad/s) keeping the rate finite at s = 0. Only the ratio ϕ/α matters.
 //!
 //! Discretization (the controller runs at the sampling period `sample_time`, 1 kHz in the
 //! dissertation): ∫e by the rectangle rule, ∫e(k) = ∫e(k−1) + T_s·e(k), so s(k) uses the current
@@ -22,9 +27,9 @@
 //!
 //! Behaviour to know (planar3, `crates/sim/tests/baselines.rs`): with the 1.25×10⁻³ deg encoders
 //! the backward-difference q̇ alone has ≈ 9×10⁻³ rad/s of noise, several times ε̄, so the
-//! measured |s| is mostly outside the bound and K̂ keeps growing (slowly in Ch. 2, to a few
-//! hundred rad/s² within 10 s in Ch. 3, where the switching term then saturates the torque).
-//! With ideal encoders, s stays within ε̄ most of the time.
+//! measured |s| is often outside the bound; the inverse-proportional decrease inside it pulls K̂
+//! back to its floor within a few samples, so the gain stays bounded (peaks of a few rad/s² at
+//! velocity reversals) instead of running away.
 
 use crate::common::{check_positive, check_scalar, clamp_torque, joint_target, sgn};
 use crate::error::{ControlError, ControlResult};
@@ -34,6 +39,9 @@ use nalgebra::DVector;
 
 /// Default floor of the adaptive gain K̂, rad/s².
 pub const DEFAULT_K_MIN: f64 = 1e-3;
+
+/// Default ι of the gain's decrease inside the setting bound, rad/s.
+pub const DEFAULT_IOTA: f64 = 1e-5;
 
 /// ASMC/TSMC parameters. Units: K̂, u_s in rad/s² (an acceleration, scaled by M̄ into torque);
 /// s and ε̄ in rad/s.
@@ -55,6 +63,9 @@ pub struct AsmcConfig {
     pub setting_bound: Vec<f64>,
     /// Floor of K̂ (> 0), rad/s² (project's choice: 10⁻³).
     pub k_min: f64,
+    /// ι > 0 of the decrease −(ϕ/α)/max(|s|, ι) inside the bound, rad/s (project's choice:
+    /// 10⁻⁵; 10⁻⁴ and 10⁻³ give the same runs).
+    pub iota: f64,
     /// K̂(0) per joint (≥ k_min), rad/s² (project's choice: k_min).
     pub k0: Vec<f64>,
     /// Sampling period T_s, s (1 ms).
@@ -76,6 +87,7 @@ impl AsmcConfig {
             phi: vec![2.5e3; 3],
             setting_bound: vec![0.002, 0.001, 0.001],
             k_min: DEFAULT_K_MIN,
+            iota: DEFAULT_IOTA,
             k0: vec![DEFAULT_K_MIN; 3],
             sample_time: 1e-3,
             torque_limit,
@@ -100,6 +112,7 @@ pub struct Asmc {
     rate: Vec<f64>,
     bound: Vec<f64>,
     k_min: f64,
+    iota: f64,
     k0: Vec<f64>,
     dt: f64,
     limit: Vec<f64>,
@@ -131,6 +144,7 @@ impl Asmc {
         check_positive("phi", &c.phi, n, false)?;
         check_positive("setting_bound", &c.setting_bound, n, false)?;
         check_scalar("k_min", c.k_min)?;
+        check_scalar("iota", c.iota)?;
         check_positive("k0", &c.k0, n, false)?;
         if let Some(i) = c.k0.iter().position(|&k| k < c.k_min) {
             return Err(ControlError::Parameter {
@@ -150,6 +164,7 @@ impl Asmc {
             rate,
             bound: c.setting_bound,
             k_min: c.k_min,
+            iota: c.iota,
             k_hat: c.k0.clone(),
             k0: c.k0,
             dt: c.sample_time,
@@ -207,7 +222,11 @@ impl Controller for Asmc {
             let u_s = k * sgn(s);
             let v = t.a[i] + self.kd[i] * de + self.kp[i] * e + u_s;
             self.tau[i] = meas.tau_prev[i] + self.tde.increment(i, v, meas);
-            let k_dot = self.rate[i] * s.abs() * sgn(s.abs() - self.bound[i]);
+            let k_dot = if s.abs() > self.bound[i] {
+                self.rate[i] * s.abs()
+            } else {
+                -self.rate[i] / s.abs().max(self.iota)
+            };
             self.k_hat[i] = (k + self.dt * k_dot).max(self.k_min);
             self.s[i] = s;
         }

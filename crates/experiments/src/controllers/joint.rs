@@ -208,6 +208,9 @@ pub struct AsmcSpec {
     /// ε ([0.002, 0.001, 0.001]).
     #[serde(default)]
     pub setting_bound: Option<ScalarOrVec>,
+    /// ι of the gain's decrease −(ϕ/α)/max(|s|, ι) inside the bound, rad/s (1e-5).
+    #[serde(default)]
+    pub iota: Option<f64>,
 }
 
 impl AsmcSpec {
@@ -221,6 +224,7 @@ impl AsmcSpec {
             phi: or_default(&self.phi, "controller.phi", n, &d.phi)?,
             setting_bound: or_default(&self.setting_bound, "controller.setting_bound", n, &d.setting_bound)?,
             k0: vec![d.k_min; n],
+            iota: self.iota.unwrap_or(d.iota),
             sample_time: s.sample_time,
             ..d
         })?))
