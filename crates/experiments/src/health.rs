@@ -11,6 +11,7 @@ use crate::summary::Summary;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use tdectl_control::{ReferenceSample, TaskKind, TaskTarget};
+use tdectl_model::analysis::tde_condition;
 use tdectl_model::spatial::{rotation_exp, rotation_log, Placement, Vec3};
 use tdectl_model::{crba, forward_kinematics, frame_jacobian, frame_placement, Data, JointKind, Model};
 use tdectl_sim::{PayloadAction, PayloadEvent};
@@ -474,7 +475,6 @@ fn tde_check(
     let t = inp.log.column("t")?;
     let mut plant = PayloadModel::new(inp.model, inp.payload_events);
     let mut data = Data::new(inp.model);
-    let s = DVector::from_iterator(n, m_bar.iter().map(|m| m.max(0.0).sqrt()));
     let mut qk = vec![0.0; n];
     let (mut samples, mut outside, mut max, mut min) = (0usize, 0usize, f64::NEG_INFINITY, f64::INFINITY);
     let mut first: Option<f64> = None;
@@ -484,10 +484,8 @@ fn tde_check(
         }
         plant.advance(t[k]);
         let Ok(m) = crba(&plant.model, &mut data, &qk) else { continue };
-        let Some(m_inv) = m.clone().cholesky().map(|c| c.inverse()) else { continue };
-        let sym = DMatrix::from_fn(n, n, |i, j| s[i] * m_inv[(i, j)] * s[j]);
-        let eig = sym.symmetric_eigenvalues();
-        let (lo, hi) = (eig.min(), eig.max());
+        let Some(c) = tde_condition(m, m_bar) else { continue };
+        let (lo, hi) = (c.eigenvalue_min, c.eigenvalue_max);
         samples += 1;
         max = max.max(hi);
         min = min.min(lo);

@@ -12,7 +12,7 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tdectl_experiments::{parse_scenario, run_scenario, LoadedScenario, RunOptions, Summary};
-use tdectl_model::analysis::tde_spectral_radius;
+use tdectl_model::analysis::tde_condition;
 use tdectl_model::{aba, crba, frame_jacobian, rnea, robots, Data, Payload};
 
 #[derive(clap::Args)]
@@ -297,19 +297,28 @@ fn robot_report(name: &str, args: &Args) -> Result<Value, CliError> {
                 m.attach_payload(tool_id, Payload::point_mass(kg)?)?;
             }
             let mut data = Data::new(&m);
-            let mut worst = 0.0f64;
+            let (mut worst, mut low, mut high, mut norm) = (0.0f64, f64::INFINITY, f64::INFINITY, 0.0f64);
             let mut violated = 0usize;
             for _ in 0..args.samples {
                 let q: Vec<f64> =
                     m.joints().iter().map(|j| rng.gen_range(j.limits.lower..=j.limits.upper)).collect();
-                let rho = tde_spectral_radius(crba(&m, &mut data, &q)?, &m_bar);
-                worst = worst.max(rho);
-                violated += usize::from(rho >= 1.0);
+                let c = tde_condition(crba(&m, &mut data, &q)?, &m_bar).ok_or_else(|| CliError {
+                    code: 1,
+                    message: format!("{name}: M(q) not positive definite"),
+                })?;
+                worst = worst.max(c.spectral_radius);
+                low = low.min(c.margin_low());
+                high = high.min(c.margin_high());
+                norm = norm.max(c.two_norm);
+                violated += usize::from(!c.holds());
             }
             tde.push(json!({
                 "m_bar": label,
                 "payload_kg": kg,
                 "max_spectral_radius": worst,
+                "min_margin_low": low,
+                "min_margin_high": high,
+                "max_two_norm": norm,
                 "fraction_violated": violated as f64 / args.samples as f64,
                 "stable": violated == 0,
             }));
@@ -372,7 +381,9 @@ fn print_robot(r: &Value, samples: usize) {
             j["coulomb_friction"].as_f64().unwrap()
         );
     }
-    outln!("   TDE condition, max ρ(I − M(q)⁻¹M̄) over {} random configurations (< 1 needed):", samples);
+    outln!(
+        "   TDE condition, eigenvalues of M(q)⁻¹M̄ in (0, 2) (ρ(I − M⁻¹M̄) < 1) over {samples} random configurations:\n   max ρ, smallest margins from 0 and from 2, max ‖I − M⁻¹M̄‖₂ (the seed's sufficient bound, Sec. 4.4.3)"
+    );
     for t in r["tde_condition"].as_array().unwrap() {
         let verdict = if t["stable"].as_bool().unwrap() {
             "ok".to_string()
@@ -380,10 +391,13 @@ fn print_robot(r: &Value, samples: usize) {
             format!("VIOLATED in {:.1}% of them", 100.0 * t["fraction_violated"].as_f64().unwrap())
         };
         outln!(
-            "     {:<70} payload {:.1} kg: {:.3} {verdict}",
+            "     {:<70} payload {:.1} kg: ρ {:.3}, margins {:.3} / {:.3}, ‖·‖₂ {:.3} {verdict}",
             t["m_bar"].as_str().unwrap(),
             t["payload_kg"].as_f64().unwrap(),
             t["max_spectral_radius"].as_f64().unwrap(),
+            t["min_margin_low"].as_f64().unwrap(),
+            t["min_margin_high"].as_f64().unwrap(),
+            t["max_two_norm"].as_f64().unwrap(),
         );
     }
     let tm = &r["timing"];
