@@ -1,4 +1,4 @@
-//! Metrics, the same definitions everywhere (DESIGN.md): RMS and max tracking error per joint or
+//! Metrics, the same definitions everywhere (docs/ARCHITECTURE.md): RMS and max tracking error per joint or
 //! task coordinate, average costs (3.63) and (4.36), constraint violations, controller time.
 
 use serde::Serialize;

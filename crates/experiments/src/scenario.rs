@@ -303,7 +303,7 @@ impl ScalarOrVec {
 pub enum ReferenceSpec {
     /// q_c + A sin(2π φ(t)/T), started at rest.
     JointSinusoid {
-        /// q_c, rad (default DESIGN.md's [0, 0, 0.6]).
+        /// q_c, rad (default docs/ARCHITECTURE.md's [0, 0, 0.6]).
         #[serde(default)]
         center: Option<Vec<f64>>,
         /// A, rad (default [0.5, 0.2, 0.8]).

@@ -6,10 +6,18 @@
 //! [`CountingAllocator`] proves "no allocation in a control or simulation step": install it in a
 //! test binary and wrap the calls in [`allocations_in`].
 //!
-//! ```ignore
+//! ```
 //! #[global_allocator]
 //! static ALLOC: tdectl_testkit::CountingAllocator = tdectl_testkit::CountingAllocator;
-//! assert_eq!(tdectl_testkit::allocations_in(|| step()), 0);
+//!
+//! fn main() {
+//!     let mut buffer: Vec<f64> = Vec::with_capacity(8);
+//!     // A step that writes into preallocated buffers allocates nothing…
+//!     assert_eq!(tdectl_testkit::allocations_in(|| buffer.push(1.0)), 0);
+//!     // …and one that allocates is counted.
+//!     let n = tdectl_testkit::allocations_in(|| drop(std::hint::black_box(vec![0.0f64; 64])));
+//!     assert!(n >= 1);
+//! }
 //! ```
 
 use std::alloc::{GlobalAlloc, Layout, System};
