@@ -235,6 +235,8 @@ fn friction(s: &Scenario, model: &Model) -> ExperimentResult<Friction> {
 fn sensors(s: &Scenario, n: usize) -> ExperimentResult<Sensors> {
     let differentiation = match s.sensors.differentiation.as_str() {
         "backward_difference" => Differentiation::BackwardDifference,
+        // A labelled diagnostic (simulation only, not the dissertation's method).
+        "exact" => Differentiation::Exact,
         "low_pass" => Differentiation::LowPass {
             cutoff_hz: s.sensors.cutoff_hz.ok_or_else(|| ExperimentError::Scenario {
                 key: "sensors.cutoff_hz".into(),
@@ -246,7 +248,7 @@ fn sensors(s: &Scenario, n: usize) -> ExperimentResult<Sensors> {
             return Err(ExperimentError::Scenario {
                 key: "sensors.differentiation".into(),
                 value: format!("\"{other}\""),
-                reason: "expected \"backward_difference\" or \"low_pass\"".into(),
+                reason: "expected \"backward_difference\", \"low_pass\" or \"exact\"".into(),
             })
         }
     };

@@ -399,6 +399,11 @@ impl ClosedLoop<'_> {
             delivered.v.copy_from(&meas.v);
             delivered.a.copy_from(&meas.a);
             delivered.tau_prev.copy_from(&meas.tau_prev);
+            if self.sensors.settings().differentiation == crate::Differentiation::Exact {
+                // The labelled diagnostic: the plant's own q̇ and q̈ in place of the differences.
+                delivered.v.copy_from_slice(self.plant.v());
+                delivered.a.copy_from(self.plant.acceleration()?);
+            }
         }
         fault_active |= stale;
         for f in self.settings.faults.iter().filter(|f| f.active(t)) {

@@ -246,6 +246,17 @@ impl Plant {
         Ok(())
     }
 
+    /// q̈ at the current state under the torque of the period that just ended (the applied torque,
+    /// the external torque and friction): what an ideal accelerometer would read at the sample. No
+    /// allocation.
+    pub fn acceleration(&mut self) -> SimResult<&DVector<f64>> {
+        for i in 0..self.q.len() {
+            self.net[i] = self.tau[i] + self.external[i] - self.settings.friction.torque(i, self.v[i]);
+        }
+        aba(&self.model, &mut self.data, self.q.as_slice(), self.v.as_slice(), self.net.as_slice())
+            .map_err(|_| SimError::Diverged { time: self.time, joint: first_bad(&self.q, &self.v) })
+    }
+
     /// Kinetic plus gravitational potential energy, J.
     pub fn energy(&mut self) -> SimResult<f64> {
         let ke = kinetic_energy(&self.model, &mut self.data, self.q.as_slice(), self.v.as_slice())?;

@@ -21,6 +21,12 @@ pub enum Differentiation {
         /// Cut-off frequency, Hz (> 0).
         cutoff_hz: f64,
     },
+    /// A diagnostic, not the dissertation's method and possible only in simulation: the plant's
+    /// true q̇ and q̈ (the acceleration the last period's torque produces at the sample), so that
+    /// a run shows what the differentiation noise costs. The positions still go through the
+    /// encoder model. The closed loop fills them in ([`Sensors::measure`] gives the backward
+    /// differences).
+    Exact,
 }
 
 /// Sensor settings.
@@ -158,7 +164,7 @@ impl Sensors {
             self.q2.copy_from(&m.q);
         }
         let filter = match self.settings.differentiation {
-            Differentiation::BackwardDifference => None,
+            Differentiation::BackwardDifference | Differentiation::Exact => None,
             // Discrete first-order low-pass, y += α (x − y), α = dt/(dt + 1/(2π f_c)).
             Differentiation::LowPass { cutoff_hz } => {
                 Some(dt / (dt + 1.0 / (2.0 * std::f64::consts::PI * cutoff_hz)))

@@ -288,3 +288,34 @@ fn the_loop_does_not_allocate_per_period() {
     let (short, long) = (count(0.1), count(1.0));
     assert_eq!(short, long, "allocations grow with the number of periods: {short} vs {long}");
 }
+
+#[test]
+fn exact_differentiation_delivers_the_plants_own_velocity_and_acceleration() {
+    let mut cl = planar_loop(pd(), vec![0.4, -0.3, 0.2], 0.5);
+    cl.sensors = Sensors::new(
+        SensorSettings { differentiation: Differentiation::Exact, ..SensorSettings::dissertation(3) },
+        3,
+    )
+    .unwrap();
+    // The acceleration the previous period's torque produces at the sample, from the plant's
+    // model: compared against a finite difference of the true velocity over the next period.
+    let (mut prev_v, mut prev_a): (Option<Vec<f64>>, Option<Vec<f64>>) = (None, None);
+    let mut worst_a: f64 = 0.0;
+    let status = cl
+        .run(|r| {
+            assert_eq!(r.measurement.v.as_slice(), r.v_true, "k {}", r.k);
+            if let (Some(v0), Some(_)) = (&prev_v, &prev_a) {
+                // q̈ at the end of a period against (v(k) − v(k−1))/T: close, not equal — q̈ changes
+                // within a period (the smooth Coulomb friction turns over in 0.01 rad/s): 14 % here.
+                for ((v, v_prev), a) in r.v_true.iter().zip(v0).zip(r.measurement.a.iter()) {
+                    let fd = (v - v_prev) / 1e-3;
+                    worst_a = worst_a.max((a - fd).abs() / (1.0 + fd.abs()));
+                }
+            }
+            prev_v = Some(r.v_true.to_vec());
+            prev_a = Some(r.measurement.a.as_slice().to_vec());
+        })
+        .unwrap();
+    assert_eq!(status, LoopStatus::Ok);
+    assert!(worst_a < 0.25, "exact q̈ far from the true state's: {worst_a}");
+}
