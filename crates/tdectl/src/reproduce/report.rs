@@ -122,11 +122,20 @@ pub(super) fn health_table(jobs: &[Job], done: &HashMap<String, Done>) -> Table 
             reason: String::new(),
         });
     }
-    rows.push(Row {
-        cells: vec![format!("{healthy} other run(s)"), "ok".into(), "none".into()],
-        verdict: Verdict::Data,
-        reason: String::new(),
-    });
+    let rest = match (rows.is_empty(), healthy) {
+        (_, 0) => None,
+        (true, 1) => Some("the run".to_string()),
+        (true, k) => Some(format!("all {k} runs")),
+        (false, 1) => Some("1 other run".to_string()),
+        (false, k) => Some(format!("{k} other runs")),
+    };
+    if let Some(rest) = rest {
+        rows.push(Row {
+            cells: vec![rest, "ok".into(), "none".into()],
+            verdict: Verdict::Data,
+            reason: String::new(),
+        });
+    }
     Table {
         caption: "Health of this experiment's runs: status other than ok, and warnings (thresholds in docs/scenarios.md, [health]).".into(),
         header: vec!["run".into(), "status".into(), "warnings".into()],
