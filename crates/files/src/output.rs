@@ -292,22 +292,24 @@ fn check_dir(target: &Path, kind: &str, inputs: &[PathBuf]) -> Result<Existing, 
             HINT_NEW,
         ));
     }
-    for e in &entries {
-        let foreign = match e {
-            Ok((p, _)) if p == MARKER => None,
-            Ok(entry) if marker.entries.contains(entry) => None,
-            Ok((p, _)) => Some(PathBuf::from(p)),
-            Err(p) => Some(p.clone()),
-        };
-        if let Some(p) = foreign {
-            return Err(refused(
-                target,
-                format!("it holds {}, which tdectl did not write", target.join(p).display()),
-                HINT_MOVE,
-            ));
-        }
+    if let Some(p) = foreign_entry(&entries, &marker) {
+        return Err(refused(
+            target,
+            format!("it holds {}, which tdectl did not write", target.join(p).display()),
+            HINT_MOVE,
+        ));
     }
     Ok(Existing::Replaceable)
+}
+
+/// The first of a directory's `entries` ([`walk`]) that its marker does not list, if any.
+fn foreign_entry(entries: &[Result<(String, bool), PathBuf>], marker: &Marker) -> Option<PathBuf> {
+    entries.iter().find_map(|e| match e {
+        Ok((p, _)) if p == MARKER => None,
+        Ok(entry) if marker.entries.contains(entry) => None,
+        Ok((p, _)) => Some(PathBuf::from(p)),
+        Err(p) => Some(p.clone()),
+    })
 }
 
 /// Whether process `pid` is alive (a temporary of a live process is never touched).
@@ -319,7 +321,9 @@ fn alive(pid: u32) -> bool {
 }
 
 /// Remove temporaries of `name` in `parent` left by processes that no longer exist (`kill -9`,
-/// a power cut): named by [`temp_name`] and marked, so certainly tdectl's.
+/// a power cut): a directory named by [`temp_name`] with a dead pid and a marker — `partial` (a
+/// temporary being written, whose marker [`OutputDir::create`] wrote first) or complete and listing
+/// every entry it holds (a previous output moved aside) — so certainly tdectl's.
 fn remove_stale(parent: &Path, name: &str) {
     let prefix = format!(".{name}.tdectl-");
     let Ok(dir) = std::fs::read_dir(parent) else { return };
@@ -333,7 +337,13 @@ fn remove_stale(parent: &Path, name: &str) {
             .and_then(|p| p.parse::<u32>().ok());
         let path = entry.path();
         let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
-        if pid.is_some_and(|p| is_dir && !alive(p)) && read_marker(&path).is_some() {
+        if !pid.is_some_and(|p| is_dir && !alive(p)) {
+            continue;
+        }
+        let ours = read_marker(&path).is_some_and(|m| {
+            !m.complete || walk(&path).is_ok_and(|entries| foreign_entry(&entries, &m).is_none())
+        });
+        if ours {
             let _ = std::fs::remove_dir_all(&path);
         }
     }

@@ -189,9 +189,19 @@ fn a_killed_process_temporary_is_removed_by_the_next_writer() {
     // A look-alike without a marker is not tdectl's: it stays.
     let lookalike = d.join(".run.tdectl-tmp-4194312-0");
     fs::create_dir(&lookalike).unwrap();
+    // A moved-aside previous output of a dead process: complete, every entry listed, removed;
+    // the same with a file its marker does not list stays.
+    let aside = d.join(".run.tdectl-old-4194313-0");
+    fs::create_dir(&aside).unwrap();
+    fs::write(aside.join("summary.json"), "1").unwrap();
+    fs::write(aside.join(MARKER), "tdectl-output 1\nkind run\nstate complete\nfile summary.json\n").unwrap();
+    let foreign = d.join(".run.tdectl-old-4194314-0");
+    fs::create_dir(&foreign).unwrap();
+    fs::write(foreign.join("notes.txt"), "mine").unwrap();
+    fs::write(foreign.join(MARKER), "tdectl-output 1\nkind run\nstate complete\n").unwrap();
     write_output(&d.join("run"), "run", &[("summary.json", "1")]).unwrap();
-    assert!(!stale.exists());
-    assert!(lookalike.exists());
+    assert!(!stale.exists() && !aside.exists());
+    assert!(lookalike.exists() && foreign.join("notes.txt").exists());
 }
 
 #[test]
