@@ -17,6 +17,7 @@ use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use tdectl_files::temp::TempPath;
 
 /// What can go wrong with a run log or an atomic write.
 #[derive(Debug, thiserror::Error)]
@@ -223,18 +224,18 @@ pub fn write_atomically_with(
         _ => Path::new("."),
     };
     let (file, tmp) = create_temp_beside(dir, file_name).map_err(err)?;
-    // Removes the temporary file on every early return (and on a panic in `write`).
-    let guard = TempGuard(Some(tmp));
+    // Registered: removed on every early return, on a panic in `write`, and on a signal.
+    let tmp = TempPath::register(tmp);
     let result = (|| {
         let mut file = file;
         write(&mut file)?;
         file.sync_all()?;
         drop(file);
-        fs::rename(guard.path(), path)
+        fs::rename(tmp.path(), path)
     })();
     match result {
         Ok(()) => {
-            guard.disarm();
+            tmp.keep();
             Ok(())
         }
         Err(e) => Err(err(e)),
@@ -254,25 +255,6 @@ fn create_temp_beside(dir: &Path, file_name: &std::ffi::OsStr) -> io::Result<(Fi
             Ok(f) => return Ok((f, tmp)),
             Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
             Err(e) => return Err(e),
-        }
-    }
-}
-
-struct TempGuard(Option<PathBuf>);
-
-impl TempGuard {
-    fn path(&self) -> &Path {
-        self.0.as_deref().expect("armed guard")
-    }
-    fn disarm(mut self) {
-        self.0 = None;
-    }
-}
-
-impl Drop for TempGuard {
-    fn drop(&mut self) {
-        if let Some(p) = self.0.take() {
-            let _ = fs::remove_file(p);
         }
     }
 }
