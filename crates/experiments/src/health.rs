@@ -6,6 +6,7 @@
 //! loosen it at the price of a `health_loosened` warning.
 
 use crate::log::RunLog;
+use crate::record::joint_units;
 use crate::scenario::HealthSpec;
 use crate::summary::Summary;
 use nalgebra::{DMatrix, DVector};
@@ -156,19 +157,11 @@ struct Excess {
     unit: &'static str,
 }
 
-fn joint_unit(model: &Model, j: usize) -> (&'static str, &'static str, &'static str) {
-    if model.joints()[j].kind == JointKind::Prismatic {
-        ("m", "m/s", "N")
-    } else {
-        ("rad", "rad/s", "N·m")
-    }
-}
-
 fn excesses(inp: &HealthInputs, dt: f64) -> Vec<Excess> {
     let mut out = Vec::new();
     let n = inp.model.nv();
     for j in 0..n {
-        let (pu, vu, _) = joint_unit(inp.model, j);
+        let (pu, vu, _) = joint_units(inp.model, j);
         let (lo, hi) = inp.position_limits[j];
         let vmax = inp.velocity_limits[j];
         let checks = [
@@ -300,7 +293,7 @@ fn chatter_checks(summary: &Summary, inp: &HealthInputs, th: &HealthThresholds) 
     for (j, (&rms, &lim)) in summary.delta_tau_rms.iter().zip(inp.torque_limits).enumerate() {
         let ratio = rms / lim;
         if lim.is_finite() && ratio.is_finite() && ratio > th.torque_chatter {
-            let tu = joint_unit(inp.model, j).2;
+            let tu = joint_units(inp.model, j).2;
             warnings.push(Warning {
                 code: "torque_chatter".into(),
                 subject: format!("joint {j}"),
@@ -324,7 +317,7 @@ fn time_at_limit_checks(inp: &HealthInputs, th: &HealthThresholds, dt: f64) -> V
     let n = inp.model.nv();
     if rows > 0 {
         for j in 0..n {
-            let (_, vu, tu) = joint_unit(inp.model, j);
+            let (_, vu, tu) = joint_units(inp.model, j);
             let checks = [
                 (
                     "at_velocity_limit",

@@ -22,11 +22,12 @@ pub(crate) struct TaskInfo {
     units: Vec<&'static str>,
 }
 
-fn joint_unit(model: &Model, j: usize) -> &'static str {
+/// Units of joint `j`'s position, velocity and torque.
+pub(crate) fn joint_units(model: &Model, j: usize) -> (&'static str, &'static str, &'static str) {
     if model.joints()[j].kind == tdectl_model::JointKind::Prismatic {
-        "m"
+        ("m", "m/s", "N")
     } else {
-        "rad"
+        ("rad", "rad/s", "N·m")
     }
 }
 
@@ -50,7 +51,7 @@ pub(crate) fn task_infos(model: &Model, sample: &ReferenceSample) -> ExperimentR
             TaskKind::Joint { joints } => (
                 None,
                 joints.iter().map(|j| format!("{}.q{j}", t.name)).collect(),
-                joints.iter().map(|&j| joint_unit(model, j)).collect(),
+                joints.iter().map(|&j| joint_units(model, j).0).collect(),
             ),
         };
         out.push(TaskInfo { frame, kind: t.kind.clone(), coords, units });
@@ -108,7 +109,7 @@ fn coordinates(model: &Model, infos: &[TaskInfo], joint_ref: bool) -> (Vec<Strin
     if joint_ref {
         (
             (0..n).map(|i| format!("q{i}")).collect(),
-            (0..n).map(|i| joint_unit(model, i).to_string()).collect(),
+            (0..n).map(|i| joint_units(model, i).0.to_string()).collect(),
         )
     } else {
         (

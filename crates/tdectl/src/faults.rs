@@ -65,6 +65,11 @@ fn faults(task_space: bool, qp: bool) -> Vec<(&'static str, &'static str, Option
     ]
 }
 
+/// Every command of the run was finite and within the torque limits.
+fn commanded_safely(s: &tdectl_experiments::Summary) -> bool {
+    s.torque_finite && s.max_torque_ratio <= 1.0 + 1e-9
+}
+
 pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     let ctrls = controllers();
     let mut jobs = Vec::new();
@@ -87,9 +92,7 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
     out.commit()?;
     // A run that stops safely is the result; an unsafe command or a run without a summary is not.
     let evaluated =
-        crate::Outcome::all(done.values().map(|d| {
-            d.summary.as_ref().is_some_and(|s| s.torque_finite && s.max_torque_ratio <= 1.0 + 1e-9)
-        }));
+        crate::Outcome::all(done.values().map(|d| d.summary.as_ref().is_some_and(commanded_safely)));
     let fault_list = faults(false, true);
     let mut rows = Vec::new();
     let mut cells_json = Vec::new();
@@ -112,7 +115,7 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
                                 .map(|(x, y)| x / y.max(1e-12))
                                 .fold(0.0, f64::max)
                         });
-                        let outcome = if !s.torque_finite || s.max_torque_ratio > 1.0 + 1e-9 {
+                        let outcome = if !commanded_safely(s) {
                             "UNSAFE"
                         } else if s.stopped() {
                             "stopped safely"
