@@ -10,6 +10,7 @@ static ALLOC: tdectl_testkit::CountingAllocator = tdectl_testkit::CountingAlloca
 
 mod bad_input;
 mod example_robot_data;
+mod example_robots;
 mod no_alloc;
 mod panda;
 mod pinocchio_fixtures;
