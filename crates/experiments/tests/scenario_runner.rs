@@ -58,6 +58,8 @@ fn every_example_scenario_builds() {
         "scenarios/ch4",
         "scenarios/faults",
         "scenarios/analysis",
+        "scenarios/panda",
+        "scenarios/ur5",
     ] {
         for entry in std::fs::read_dir(root().join(dir)).unwrap() {
             let p = entry.unwrap().path();

@@ -133,7 +133,8 @@ fn example_panda_is_the_stock_file_with_a_header() {
     // robots/panda.urdf is the test data's stock Panda with one comment after the XML
     // declaration: the same model, so the older fixture (panda_locked.json) applies to both.
     let ours = std::fs::read_to_string(repo_root().join("robots/panda.urdf")).unwrap();
-    let stock = std::fs::read_to_string(repo_root().join("crates/model/tests/data/panda/panda.urdf")).unwrap();
+    let stock =
+        std::fs::read_to_string(repo_root().join("crates/model/tests/data/panda/panda.urdf")).unwrap();
     let (decl, rest) = ours.split_once("?>").unwrap();
     let (_header, body) = rest.split_once("-->").unwrap();
     assert!(format!("{decl}?>{body}") == stock, "robots/panda.urdf is not the stock Panda plus a header");
