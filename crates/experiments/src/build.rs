@@ -9,6 +9,8 @@ use crate::scenario::{
     DisturbanceSpec, FaultSpec, FrictionSpec, LoadedScenario, PositionLimitSpec, ReferenceSpec, ScalarOrVec,
     Scenario,
 };
+use crate::tde_tuning::{has_dissertation_m_bar, MBarSuggestion, TuningInputs, DEFAULT_NOISE_BUDGET};
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use tdectl_control::task::Tasks;
 use tdectl_control::ReferenceSample;
@@ -255,7 +257,8 @@ fn friction(s: &Scenario, model: &Model) -> ExperimentResult<Friction> {
     })
 }
 
-fn sensors(s: &Scenario, n: usize, hw: &hardware::Resolved) -> ExperimentResult<Sensors> {
+/// The sensor settings of a scenario (checked when [`Sensors`] are built from them).
+fn sensor_settings(s: &Scenario, n: usize, hw: &hardware::Resolved) -> ExperimentResult<SensorSettings> {
     let differentiation = match s.sensors.differentiation.as_str() {
         "backward_difference" => Differentiation::BackwardDifference,
         // A labelled diagnostic (simulation only, not the dissertation's method).
@@ -283,7 +286,11 @@ fn sensors(s: &Scenario, n: usize, hw: &hardware::Resolved) -> ExperimentResult<
         latency: hw.latency,
         torque: hw.torque,
     };
-    Ok(Sensors::new(settings, n)?)
+    Ok(settings)
+}
+
+fn sensors(s: &Scenario, n: usize, hw: &hardware::Resolved) -> ExperimentResult<Sensors> {
+    Ok(Sensors::new(sensor_settings(s, n, hw)?, n)?)
 }
 
 fn disturbances(s: &Scenario, n: usize) -> ExperimentResult<Disturbances> {
@@ -687,6 +694,9 @@ fn plant(s: &Scenario, model: &Model, q0: &[f64], hw: &hardware::Resolved) -> Ex
 /// phase error is 3·10⁻⁴ per step).
 const SPRING_STEP: f64 = 0.5;
 
+    /// The suggested M̄ the controller took because the scenario gives none and the robot has no
+    /// dissertation default (the summary's `m_bar_suggested`).
+    pub(crate) m_bar_suggested: Option<MBarSuggestion>,
 /// The plant's model as a rigid robot, for the run's checks of the true M(q) (the TDE condition):
 /// the URDF's with the plant's rotor inertia, in its place an elastic joint's motor inertia as the
 /// slow motion sees it (B/(1 + K_T) under the drive's torque loop).
@@ -775,12 +785,18 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
         template,
         infos,
         limits,
+    let settings = sensor_settings(s, n, &hw)?;
+    let inputs = tuning_inputs(s, &model, reference.as_ref(), &q0, &limits, &settings);
+    let tde_default = tde_default(s, section, &inputs);
+    let used = Cell::new(false);
         cost_tasks,
         tde_m_bar,
         diagnostic_options,
         limits_beyond_urdf: beyond_urdf,
     })
 }
+        tde_default: tde_default.as_ref(),
+        tde_default_used: &used,
 
 /// The labelled diagnostics a scenario turns on, besides the TDE inertia (said in the summary), and
 /// the plant's hardware effects when any is on (not the dissertation's ideal plant).
@@ -794,6 +810,10 @@ fn diagnostic_options(s: &Scenario, hw: &hardware::Resolved) -> Vec<String> {
             hw.effects.join(", ")
         ));
     }
+    let m_bar_suggested = match tde_default {
+        Some(Ok(suggestion)) if used.get() => Some(suggestion),
+        _ => None,
+    };
     if s.sensors.differentiation == "exact" {
         v.push(
             "sensors.differentiation = \"exact\": the plant's own velocity and acceleration, a diagnostic, not the dissertation's method"
@@ -808,3 +828,74 @@ fn diagnostic_options(s: &Scenario, hw: &hardware::Resolved) -> Vec<String> {
 pub fn check_scenario(loaded: &LoadedScenario) -> ExperimentResult<()> {
     build(loaded).map(|_| ())
 }
+        m_bar_suggested,
+/// The tuning inputs of a scenario's parts.
+fn tuning_inputs<'a>(
+    s: &Scenario,
+    model: &'a Model,
+    reference: &'a dyn Reference,
+    q0: &'a [f64],
+    limits: &'a Limits,
+    sensors: &'a SensorSettings,
+) -> TuningInputs<'a> {
+    TuningInputs {
+        model,
+        reference,
+        q0,
+        duration: s.duration,
+        seed: s.seed,
+        position_limits: &limits.0,
+        torque_limit: &limits.2,
+        sensors,
+        sample_time: s.sample_time,
+    }
+}
+
+/// For a TDE controller on a robot without the dissertation's M̄: the suggestion of
+/// [`crate::tde_tuning`] (default budget, no random samples), used when the scenario gives no M̄
+/// (ḡ); the error, said when it is needed, if there is none.
+fn tde_default(
+    s: &Scenario,
+    section: &dyn crate::controllers::ControllerSection,
+    inputs: &TuningInputs,
+) -> Option<Result<MBarSuggestion, String>> {
+    if section.tde_inertia_keys().is_none() || has_dissertation_m_bar(&s.robot, inputs.model.nv()) {
+        return None;
+    }
+    Some(inputs.suggest(0, DEFAULT_NOISE_BUDGET).map(|(_, _, m)| m).map_err(|e| e.to_string()))
+}
+
+/// Build a scenario's model, reference, initial configuration, limits and sensors as a run does,
+/// and call `f` with them and the controller's own M̄ (if it uses TDE; on a robot without the
+/// dissertation's, and none given, the suggestion).
+pub(crate) fn with_tuning_inputs<T>(
+    loaded: &LoadedScenario,
+    f: impl FnOnce(&TuningInputs, Option<Vec<f64>>) -> ExperimentResult<T>,
+) -> ExperimentResult<T> {
+    let s = &loaded.scenario;
+    let model = load_model(s, &loaded.base_dir)?;
+    let n = model.nv();
+    let (reference, q0) = reference_and_start(s, &model, &loaded.base_dir)?;
+    let hw = hardware::resolve(s, &model)?;
+    let (limits, _) = limits(s, &model)?;
+    let settings = sensor_settings(s, n, &hw)?;
+    Sensors::new(settings.clone(), n)?;
+    let inputs = tuning_inputs(s, &model, reference.as_ref(), &q0, &limits, &settings);
+    let template = reference.template();
+    let section = s.controller.section();
+    let tde_model = tde_inertia_model(section, &model)?;
+    let tde_default = tde_default(s, section, &inputs);
+    let used = Cell::new(false);
+    let context = BuildContext {
+        scenario: s,
+        model: &model,
+        limits: &limits,
+        template: &template,
+        tde_model: tde_model.as_ref().map(|(m, _)| m),
+        tde_default: tde_default.as_ref(),
+        tde_default_used: &used,
+    };
+    let own = section.tde_m_bar(&context)?;
+    f(&inputs, own)
+}
+

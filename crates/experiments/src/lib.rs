@@ -13,6 +13,8 @@
 //!   `health`, written by `outputs`;
 //! - `metrics`, `log`, `plot` (with `columns`: what a log column is, for axis labels),
 //!   `qp_dump`, `bench`: the pieces they use.
+//! - `tde_tuning`: the TDE condition of a constant M̄ over a scenario's configurations and the
+//!   suggested M̄ (`tdectl tde`; the default M̄ on robots without the dissertation's);
 //! - `analysis`: what is computed from a scenario's controller without a run (IMPC's
 //!   unconstrained law; analysis, not the dissertation's method).
 
@@ -34,6 +36,7 @@ mod record;
 mod runner;
 pub mod scenario;
 mod summary;
+pub mod tde_tuning;
 
 pub use bench::{bench_scenario, BenchReport};
 pub use build::check_scenario;
@@ -44,6 +47,6 @@ pub use health::{HealthThresholds, Warning};
 pub use log::{write_atomically, LogError, RunLog};
 pub use plot::{is_tdectl_png, plot_panels, plot_xy, Limit, Panel, PlotError, Series};
 pub use qp_dump::{QpDump, StepRange};
-pub use runner::{run_scenario, RunOptions};
+pub use runner::{run_scenario, run_scenario_unwritten, RunOptions};
 pub use scenario::{load_scenario, parse_scenario, LoadedScenario, Scenario};
 pub use summary::{Costs, Summary, Violations, WatchdogStats};

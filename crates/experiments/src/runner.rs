@@ -58,6 +58,15 @@ fn open_dump(opts: &RunOptions, inputs: &[PathBuf], out: &OutputDir) -> Experime
 
 /// Build, run, and write one scenario.
 pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentResult<Summary> {
+    run(loaded, Some(opts))
+}
+
+/// Build and run one scenario, and assess it, writing nothing (no QP dump, no outputs).
+pub fn run_scenario_unwritten(loaded: &LoadedScenario) -> ExperimentResult<Summary> {
+    run(loaded, None)
+}
+
+fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<Summary> {
     let s = &loaded.scenario;
     let Parts {
         model,
@@ -69,14 +78,21 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
         limits,
         cost_tasks,
         tde_m_bar,
+        m_bar_suggested,
         diagnostic_options,
         limits_beyond_urdf,
     } = build(loaded)?;
     let mut rec = Recorder::new(s, &model, &limits, &template, &infos, cost_tasks.as_ref(), &diag_names);
     // Refuse an output that would replace what tdectl did not write before anything runs.
     let inputs = input_files(loaded);
-    let out = OutputDir::create(&opts.out_dir, "run", &inputs)?;
-    let mut dump = open_dump(opts, &inputs, &out)?;
+    let (out, mut dump) = match opts {
+        Some(opts) => {
+            let out = OutputDir::create(&opts.out_dir, "run", &inputs)?;
+            let dump = open_dump(opts, &inputs, &out)?;
+            (Some((out, opts.plots)), dump)
+        }
+        None => (None, None),
+    };
 
     let mut failure: Option<ExperimentError> = None;
     let wall = Instant::now();
@@ -136,7 +152,10 @@ pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentRes
     summary.warnings = warnings;
     summary.diagnostic_options = diagnostic_options;
     summary.limits_beyond_urdf = limits_beyond_urdf;
-    write_outputs(&summary, &log, &template, &diag_names, opts.plots, out)?;
+    summary.m_bar_suggested = m_bar_suggested;
+    if let Some((out, plots)) = out {
+        write_outputs(&summary, &log, &template, &diag_names, plots, out)?;
+    }
     if let Some(w) = dump {
         w.finish()?;
     }
@@ -192,6 +211,7 @@ fn summarize(
         warnings: Vec::new(),
         diagnostic_options: Vec::new(),
         limits_beyond_urdf: Vec::new(),
+        m_bar_suggested: None,
     }
 }
 

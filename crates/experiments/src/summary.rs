@@ -94,6 +94,11 @@ pub struct Summary {
     /// line each (Chapter 3's Table 3.1 velocity of 2 rad/s on planar3's 1.745 rad/s, for one).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub limits_beyond_urdf: Vec<String>,
+    /// The M̄ a TDE controller took because the scenario gives no `m_bar`/`g_bar` and the robot
+    /// has no dissertation default: the value and how it was found (`tdectl tde`'s suggestion;
+    /// docs/scenarios.md, "TDE tuning").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub m_bar_suggested: Option<crate::tde_tuning::MBarSuggestion>,
 }
 
 impl Summary {

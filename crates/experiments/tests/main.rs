@@ -15,6 +15,7 @@ mod plot_log;
 mod qp_dump;
 mod rate_budget;
 mod scenario_runner;
+mod tde_tuning;
 
 #[test]
 fn every_test_file_is_a_module() {

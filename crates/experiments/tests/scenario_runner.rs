@@ -112,14 +112,19 @@ fn every_controller_kind_runs_from_a_scenario() {
             assert!(e.contains(n), "--set {over}: '{n}' not in: {e}");
         }
     }
-    // A URDF robot has no dissertation ḡ: it must be given.
+    // A URDF robot has no dissertation ḡ: without one the controller takes the suggested M̄
+    // (tde_tuning), and builds.
     let tree = root().join("crates/model/tests/data/tree.urdf");
     let text = format!(
         "robot = \"{}\"\nduration = 0.1\ninitial_q = [0, 0, 0, 0, 0, 0, 0]\n[reference]\nkind = \"set_point\"\nq = [0, 0, 0, 0, 0, 0, 0]\n[controller]\nkind = \"ibs\"\n",
         tree.display()
     );
-    let e = err(&text, &[]);
-    assert!(e.contains("controller.g_bar") && e.contains("no dissertation default"), "{e}");
+    let loaded = tdectl_experiments::LoadedScenario {
+        scenario: tdectl_experiments::parse_scenario(&text, &[], "tree").unwrap(),
+        name: "tree".into(),
+        base_dir: root(),
+    };
+    tdectl_experiments::check_scenario(&loaded).unwrap();
 }
 
 #[test]

@@ -181,12 +181,14 @@ fn evaluate(args: &Args) -> Result<Value, CliError> {
 
 /// The TDE condition for M and the `--m-bar` diagonal (the eigenvalue test of the model crate).
 fn condition(m: &DMatrix<f64>, m_bar: &[f64]) -> Result<TdeCondition, CliError> {
-    if m_bar.len() != m.nrows() {
-        return Err(CliError::input(format!(
-            "--m-bar: {} entries, the robot has {} joints",
-            m_bar.len(),
-            m.nrows()
-        )));
+    check_m_bar(m_bar, m.nrows())?;
+    tde_condition(m, m_bar).ok_or_else(|| CliError::input("M(q) is not positive definite at this state"))
+}
+
+/// `--m-bar` for `n` joints: `n` entries, each finite and > 0 (`inspect` and `tde`).
+pub(crate) fn check_m_bar(m_bar: &[f64], n: usize) -> Result<(), CliError> {
+    if m_bar.len() != n {
+        return Err(CliError::input(format!("--m-bar: {} entries, the robot has {n} joints", m_bar.len())));
     }
     if let Some(i) = m_bar.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
         return Err(CliError::input(format!(
@@ -195,7 +197,7 @@ fn condition(m: &DMatrix<f64>, m_bar: &[f64]) -> Result<TdeCondition, CliError> 
             m_bar[i]
         )));
     }
-    tde_condition(m, m_bar).ok_or_else(|| CliError::input("M(q) is not positive definite at this state"))
+    Ok(())
 }
 
 fn condition_json(c: &TdeCondition) -> Value {

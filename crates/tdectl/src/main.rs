@@ -17,6 +17,7 @@ mod reproduce;
 mod run;
 mod sweep;
 mod table44;
+mod tde;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -68,6 +69,9 @@ enum Command {
     /// A scenario's IMPC as the linear law it is when no limit binds — gains, closed-loop poles,
     /// time constants — beside the LQR with the same Q and R (analysis, not the dissertation's).
     ImpcLaw(impc_law::Args),
+    /// The TDE stability condition of M̄ over a scenario's configurations, and a suggested M̄
+    /// that maximizes its margin within a torque-noise budget (--check runs it).
+    Tde(tde::Args),
 }
 
 /// How a command that ran to its end went.
@@ -142,6 +146,7 @@ fn main() -> ExitCode {
         Command::Reproduce(a) => reproduce::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::ImpcLaw(a) => impc_law::run(&a),
+        Command::Tde(a) => tde::run(&a),
     };
     match result {
         Ok(Outcome::Healthy) => ExitCode::SUCCESS,

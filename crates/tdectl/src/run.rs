@@ -66,6 +66,16 @@ pub fn describe(summary: &Summary, out: &Path) -> String {
     for d in &summary.diagnostic_options {
         s += &format!("  diagnostic option {d}\n");
     }
+    if let Some(m) = &summary.m_bar_suggested {
+        let v: Vec<String> = m.m_bar.iter().map(|x| format!("{x:.4e}")).collect();
+        s += &format!(
+            "  M̄ suggested (no m_bar/g_bar given, no dissertation default for this robot): [{}]; eigenvalues of M⁻¹M̄ in [{:.4}, {:.4}] over {} configurations (see tdectl tde)\n",
+            v.join(", "),
+            m.condition.eigenvalue_min,
+            m.condition.eigenvalue_max,
+            m.samples
+        );
+    }
     for d in &summary.limits_beyond_urdf {
         s += &format!("  limit beyond the URDF's: {d}\n");
     }

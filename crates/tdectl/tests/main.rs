@@ -10,6 +10,7 @@ mod faults_cli;
 mod impc_law_cli;
 mod lock_cli;
 mod reproduce_cli;
+mod tde_cli;
 mod warnings_cli;
 
 #[test]

@@ -1,7 +1,7 @@
 //! Joint-space controllers: PD, computed torque, IBS/TDC (Ch. 2–3), AISMC (Ch. 2), ASMC/TSMC,
 //! ABS. Omitted parameters take the dissertation's values.
 
-use super::{baseline_model, g_bar, inverse, or_default, BuildContext, ControllerSection, TdeInertiaKeys};
+use super::{baseline_model, inverse, or_default, BuildContext, ControllerSection, TdeInertiaKeys};
 use crate::error::{ExperimentError, ExperimentResult};
 use crate::scenario::ScalarOrVec;
 use serde::{Deserialize, Serialize};
@@ -62,7 +62,7 @@ impl ControllerSection for IbsSpec {
     fn build_law(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
         let n = c.nv();
         c.tde_boxed(Ibs::new(IbsConfig {
-            g_bar: g_bar(&self.g_bar, c.scenario, n)?,
+            g_bar: c.g_bar(&self.g_bar)?,
             k1: or_default(&self.k1, "controller.k1", n, &[8.0])?,
             k2: or_default(&self.k2, "controller.k2", n, &[8.0])?,
             torque_limit: c.torque_limit(),
@@ -70,7 +70,7 @@ impl ControllerSection for IbsSpec {
     }
 
     fn tde_m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
-        Ok(inverse(g_bar(&self.g_bar, c.scenario, c.nv())?))
+        Ok(inverse(c.g_bar(&self.g_bar)?))
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
@@ -105,7 +105,7 @@ impl ControllerSection for TdcSpec {
     fn build_law(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
         let n = c.nv();
         c.tde_boxed(Ibs::tdc(TdcConfig {
-            g_bar: g_bar(&self.g_bar, c.scenario, n)?,
+            g_bar: c.g_bar(&self.g_bar)?,
             kp: or_default(&self.kp, "controller.kp", n, &[64.0])?,
             kd: or_default(&self.kd, "controller.kd", n, &[16.0])?,
             torque_limit: c.torque_limit(),
@@ -113,7 +113,7 @@ impl ControllerSection for TdcSpec {
     }
 
     fn tde_m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
-        Ok(inverse(g_bar(&self.g_bar, c.scenario, c.nv())?))
+        Ok(inverse(c.g_bar(&self.g_bar)?))
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
@@ -189,13 +189,9 @@ impl ControllerSection for AismcSpec {
                 })
             }
         };
-        let setting_bound = match &self.setting_bound {
-            Some(v) => v.expand("controller.setting_bound", n)?,
-            None if n == 3 => d.setting_bound.clone(),
-            None => vec![0.001; n],
-        };
+        let setting_bound = or_default(&self.setting_bound, "controller.setting_bound", n, &d.setting_bound)?;
         c.tde_boxed(Aismc::new(AismcConfig {
-            g_bar: g_bar(&self.g_bar, s, n)?,
+            g_bar: c.g_bar(&self.g_bar)?,
             k1: or_default(&self.k1, "controller.k1", n, &[8.0])?,
             k2: or_default(&self.k2, "controller.k2", n, &[8.0])?,
             q_weight: self.q_weight.unwrap_or(d.q_weight),
@@ -214,7 +210,7 @@ impl ControllerSection for AismcSpec {
     }
 
     fn tde_m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
-        Ok(inverse(g_bar(&self.g_bar, c.scenario, c.nv())?))
+        Ok(inverse(c.g_bar(&self.g_bar)?))
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
@@ -261,7 +257,7 @@ impl AsmcSpec {
     fn build_with(&self, d: AsmcConfig, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
         let (s, n) = (c.scenario, c.nv());
         c.tde_boxed(Asmc::new(AsmcConfig {
-            g_bar: g_bar(&self.g_bar, s, n)?,
+            g_bar: c.g_bar(&self.g_bar)?,
             kp: or_default(&self.kp, "controller.kp", n, &d.kp)?,
             kd: or_default(&self.kd, "controller.kd", n, &d.kd)?,
             alpha: or_default(&self.alpha, "controller.alpha", n, &d.alpha)?,
@@ -275,7 +271,7 @@ impl AsmcSpec {
     }
 
     fn m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
-        Ok(inverse(g_bar(&self.g_bar, c.scenario, c.nv())?))
+        Ok(inverse(c.g_bar(&self.g_bar)?))
     }
 }
 

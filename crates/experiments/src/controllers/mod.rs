@@ -43,9 +43,53 @@ pub struct BuildContext<'a> {
     /// With `tde_inertia = "model"`: the model whose M̂(q) realises a TDE controller's
     /// increments in place of M̄.
     pub tde_model: Option<&'a Model>,
+    /// On a robot without the dissertation's M̄ (not planar3, planar3_vertical or iiwa14 with
+    /// their joint counts), for a TDE controller: the suggested M̄ of [`crate::tde_tuning`] that
+    /// an omitted `m_bar`/`g_bar` takes, or why there is none.
+    pub tde_default: Option<&'a Result<crate::tde_tuning::MBarSuggestion, String>>,
+    /// Set when a builder took [`BuildContext::tde_default`] (the summary then names it).
+    pub tde_default_used: &'a std::cell::Cell<bool>,
 }
 
 impl BuildContext<'_> {
+    /// ḡ = M̄⁻¹: the scenario's `g_bar`, the dissertation's for its robots, else the inverse of
+    /// the suggested M̄ ([`BuildContext::tde_default`]).
+    pub(crate) fn g_bar(&self, spec: &Option<ScalarOrVec>) -> ExperimentResult<Vec<f64>> {
+        match spec.is_none().then(|| self.suggested("controller.g_bar")).transpose()?.flatten() {
+            Some(m) => Ok(m.iter().map(|m| 1.0 / m).collect()),
+            None => g_bar(spec, self.scenario, self.nv()),
+        }
+    }
+
+    /// M̄ of Chapter 4: the scenario's `m_bar`, the dissertation's for its robots, else the
+    /// suggested M̄.
+    pub(crate) fn m_bar_ch4(&self, spec: &Option<ScalarOrVec>) -> ExperimentResult<Vec<f64>> {
+        match spec.is_none().then(|| self.suggested("controller.m_bar")).transpose()?.flatten() {
+            Some(m) => Ok(m),
+            None => m_bar_ch4(spec, self.scenario, self.nv()),
+        }
+    }
+
+    /// The suggested M̄ when there is one (marked as used), an error naming `key` when it could
+    /// not be found.
+    fn suggested(&self, key: &str) -> ExperimentResult<Option<Vec<f64>>> {
+        match self.tde_default {
+            None => Ok(None),
+            Some(Ok(s)) => {
+                self.tde_default_used.set(true);
+                Ok(Some(s.m_bar.clone()))
+            }
+            Some(Err(why)) => Err(ExperimentError::Scenario {
+                key: key.into(),
+                value: "(missing)".into(),
+                reason: format!(
+                    "no dissertation default for robot '{}', and no suggested M̄: {why}; give it per joint",
+                    self.scenario.robot
+                ),
+            }),
+        }
+    }
+
     /// Degrees of freedom.
     pub fn nv(&self) -> usize {
         self.model.nv()
@@ -286,7 +330,7 @@ pub(crate) fn inverse(g: Vec<f64>) -> Option<Vec<f64>> {
     Some(g.iter().map(|g| 1.0 / g).collect())
 }
 
-/// The scenario's value, or `default` (one per joint, or one value for all joints).
+/// The scenario's value, or `default` sized for `n` joints ([`per_joint`]).
 pub(crate) fn or_default(
     spec: &Option<ScalarOrVec>,
     key: &str,
@@ -295,9 +339,15 @@ pub(crate) fn or_default(
 ) -> ExperimentResult<Vec<f64>> {
     match spec {
         Some(v) => v.expand(key, n),
-        None if default.len() == n => Ok(default.to_vec()),
-        None => Ok(vec![default[0]; n]),
+        None => Ok(per_joint(default, n)),
     }
+}
+
+/// A dissertation default given per joint (for planar3's 3 joints, or one value for all) sized
+/// for `n` joints: the first `n` values, extended by repeating the last one (docs/scenarios.md,
+/// "Controller defaults on any robot").
+pub(crate) fn per_joint(default: &[f64], n: usize) -> Vec<f64> {
+    (0..n).map(|i| default[i.min(default.len() - 1)]).collect()
 }
 
 /// M̄ of Chapter 4: the scenario's, or the dissertation's for its robots (planar3: 0.033 per

@@ -1,9 +1,7 @@
 //! The predictive controllers: IMPC (Ch. 3) and HIMPC/HIQP (Ch. 4). Omitted parameters take the
 //! dissertation's values; the state and torque limits are the scenario's `[limits]`.
 
-use super::{
-    g_bar, inverse, m_bar_ch4, or_default, task_hierarchy, BuildContext, ControllerSection, TdeInertiaKeys,
-};
+use super::{inverse, or_default, task_hierarchy, BuildContext, ControllerSection, TdeInertiaKeys};
 use crate::error::{ExperimentError, ExperimentResult};
 use crate::scenario::ScalarOrVec;
 use serde::{Deserialize, Serialize};
@@ -80,7 +78,7 @@ impl ControllerSection for ImpcSpec {
             ImpcConfig::dissertation(s.sample_time, c.torque_limit(), c.limits.0.clone(), c.limits.1.clone());
         let state_weight = self.state_weight(n)?;
         let qp = tdectl_qp::Settings { max_iterations: self.max_iterations.unwrap_or(500), ..d.qp };
-        let g = g_bar(&self.g_bar, s, n)?;
+        let g = c.g_bar(&self.g_bar)?;
         let impc = Impc::new(ImpcConfig {
             g_bar: g.clone(),
             horizon: self.horizon.unwrap_or(d.horizon),
@@ -104,7 +102,7 @@ impl ControllerSection for ImpcSpec {
     }
 
     fn tde_m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
-        Ok(inverse(g_bar(&self.g_bar, c.scenario, c.nv())?))
+        Ok(inverse(c.g_bar(&self.g_bar)?))
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
@@ -167,10 +165,10 @@ pub struct HimpcSpec {
 impl HimpcSpec {
     /// HIMPC, or HIQP (N = 1) when `hiqp`.
     fn build_as(&self, c: &BuildContext, hiqp: bool) -> ExperimentResult<Box<dyn Controller>> {
-        let (s, n) = (c.scenario, c.nv());
+        let s = c.scenario;
         let tasks = task_hierarchy(c.model, c.template, &self.stiffness, &self.damping)?;
         let r = tasks.levels();
-        let m_bar = m_bar_ch4(&self.m_bar, s, n)?;
+        let m_bar = c.m_bar_ch4(&self.m_bar)?;
         let (pos, vel) = (c.limits.0.clone(), c.limits.1.clone());
         let mut d = HimpcConfig::dissertation(tasks, m_bar, s.sample_time, c.torque_limit(), pos, vel);
         if hiqp {
@@ -199,7 +197,7 @@ impl HimpcSpec {
     }
 
     fn m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
-        Ok(Some(m_bar_ch4(&self.m_bar, c.scenario, c.nv())?))
+        Ok(Some(c.m_bar_ch4(&self.m_bar)?))
     }
 }
 

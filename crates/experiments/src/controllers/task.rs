@@ -1,7 +1,7 @@
 //! The task-space baselines of Chapter 4: OSF, TDEOSF and HQP. Omitted parameters take their
 //! defaults; the torque limits are the scenario's `[limits]`.
 
-use super::{baseline_model, m_bar_ch4, task_hierarchy, BuildContext, ControllerSection, TdeInertiaKeys};
+use super::{baseline_model, task_hierarchy, BuildContext, ControllerSection, TdeInertiaKeys};
 use crate::error::{ExperimentError, ExperimentResult};
 use crate::scenario::ScalarOrVec;
 use serde::{Deserialize, Serialize};
@@ -99,7 +99,7 @@ impl ControllerSection for TdeosfKind {
     fn build_law(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
         let spec = &self.0;
         let tasks = spec.tasks(c)?;
-        let d = TdeosfConfig::new(tasks, m_bar_ch4(&spec.m_bar, c.scenario, c.nv())?, c.torque_limit());
+        let d = TdeosfConfig::new(tasks, c.m_bar_ch4(&spec.m_bar)?, c.torque_limit());
         let cfg = TdeosfConfig {
             singular_tolerance: spec.singular_tolerance.unwrap_or(d.singular_tolerance),
             null_damping: spec.null_damping.unwrap_or(d.null_damping),
@@ -109,7 +109,7 @@ impl ControllerSection for TdeosfKind {
     }
 
     fn tde_m_bar(&self, c: &BuildContext) -> ExperimentResult<Option<Vec<f64>>> {
-        Ok(Some(m_bar_ch4(&self.0.m_bar, c.scenario, c.nv())?))
+        Ok(Some(c.m_bar_ch4(&self.0.m_bar)?))
     }
 
     fn task_gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
