@@ -638,6 +638,9 @@ pub(crate) struct Parts {
     /// M̄ of a controller that uses time-delay estimation (the TDE stability check); none
     /// when M̂(q) replaces it.
     pub(crate) tde_m_bar: Option<Vec<f64>>,
+    /// The suggested M̄ the controller took because the scenario gives none and the robot has no
+    /// dissertation default (the summary's `m_bar_suggested`).
+    pub(crate) m_bar_suggested: Option<MBarSuggestion>,
     /// The labelled diagnostic options in use (the summary's `diagnostic_options`).
     pub(crate) diagnostic_options: Vec<String>,
     /// The limits looser than the URDF's that the scenario allows (the summary's
@@ -694,9 +697,6 @@ fn plant(s: &Scenario, model: &Model, q0: &[f64], hw: &hardware::Resolved) -> Ex
 /// phase error is 3·10⁻⁴ per step).
 const SPRING_STEP: f64 = 0.5;
 
-    /// The suggested M̄ the controller took because the scenario gives none and the robot has no
-    /// dissertation default (the summary's `m_bar_suggested`).
-    pub(crate) m_bar_suggested: Option<MBarSuggestion>,
 /// The plant's model as a rigid robot, for the run's checks of the true M(q) (the TDE condition):
 /// the URDF's with the plant's rotor inertia, in its place an elastic joint's motor inertia as the
 /// slow motion sees it (B/(1 + K_T) under the drive's torque loop).
@@ -730,12 +730,18 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
     let template = reference.template();
     let section = s.controller.section();
     let tde_model = tde_inertia_model(section, &model)?;
+    let settings = sensor_settings(s, n, &hw)?;
+    let inputs = tuning_inputs(s, &model, reference.as_ref(), &q0, &limits, &settings);
+    let tde_default = tde_default(s, section, &inputs);
+    let used = Cell::new(false);
     let context = BuildContext {
         scenario: s,
         model: &model,
         limits: &limits,
         template: &template,
         tde_model: tde_model.as_ref().map(|(m, _)| m),
+        tde_default: tde_default.as_ref(),
+        tde_default_used: &used,
     };
     let ctrl = section.build(&context)?;
     let mut diagnostic_options = diagnostic_options(s, &hw);
@@ -748,6 +754,10 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
             diagnostic_options.push(tde_inertia_label(which));
             None
         }
+    };
+    let m_bar_suggested = match tde_default {
+        Some(Ok(suggestion)) if used.get() => Some(suggestion),
+        _ => None,
     };
     let diag_names = ctrl.diagnostic_names();
     let infos = task_infos(&model, &template)?;
@@ -785,50 +795,14 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
         template,
         infos,
         limits,
-    let settings = sensor_settings(s, n, &hw)?;
-    let inputs = tuning_inputs(s, &model, reference.as_ref(), &q0, &limits, &settings);
-    let tde_default = tde_default(s, section, &inputs);
-    let used = Cell::new(false);
         cost_tasks,
         tde_m_bar,
+        m_bar_suggested,
         diagnostic_options,
         limits_beyond_urdf: beyond_urdf,
     })
 }
-        tde_default: tde_default.as_ref(),
-        tde_default_used: &used,
 
-/// The labelled diagnostics a scenario turns on, besides the TDE inertia (said in the summary), and
-/// the plant's hardware effects when any is on (not the dissertation's ideal plant).
-fn diagnostic_options(s: &Scenario, hw: &hardware::Resolved) -> Vec<String> {
-    let mut v = Vec::new();
-    if !hw.effects.is_empty() {
-        let preset = s.plant.preset.as_deref().filter(|p| *p != "none");
-        v.push(format!(
-            "plant{}: {} — not the dissertation's ideal plant (docs/plant.md)",
-            preset.map_or(String::new(), |p| format!(".preset = \"{p}\"")),
-            hw.effects.join(", ")
-        ));
-    }
-    let m_bar_suggested = match tde_default {
-        Some(Ok(suggestion)) if used.get() => Some(suggestion),
-        _ => None,
-    };
-    if s.sensors.differentiation == "exact" {
-        v.push(
-            "sensors.differentiation = \"exact\": the plant's own velocity and acceleration, a diagnostic, not the dissertation's method"
-                .to_string(),
-        );
-    }
-    v
-}
-
-/// Build and check everything a scenario names without running it: the errors `run_scenario`
-/// would give before its first step.
-pub fn check_scenario(loaded: &LoadedScenario) -> ExperimentResult<()> {
-    build(loaded).map(|_| ())
-}
-        m_bar_suggested,
 /// The tuning inputs of a scenario's parts.
 fn tuning_inputs<'a>(
     s: &Scenario,
@@ -875,7 +849,8 @@ pub(crate) fn with_tuning_inputs<T>(
     let s = &loaded.scenario;
     let model = load_model(s, &loaded.base_dir)?;
     let n = model.nv();
-    let (reference, q0) = reference_and_start(s, &model, &loaded.base_dir)?;
+    let reference = build_reference(&s.reference, &model, &loaded.base_dir, s.duration)?;
+    let q0 = initial_configuration(s, &model, reference.as_ref())?;
     let hw = hardware::resolve(s, &model)?;
     let (limits, _) = limits(s, &model)?;
     let settings = sensor_settings(s, n, &hw)?;
@@ -899,3 +874,29 @@ pub(crate) fn with_tuning_inputs<T>(
     f(&inputs, own)
 }
 
+/// The labelled diagnostics a scenario turns on, besides the TDE inertia (said in the summary), and
+/// the plant's hardware effects when any is on (not the dissertation's ideal plant).
+fn diagnostic_options(s: &Scenario, hw: &hardware::Resolved) -> Vec<String> {
+    let mut v = Vec::new();
+    if !hw.effects.is_empty() {
+        let preset = s.plant.preset.as_deref().filter(|p| *p != "none");
+        v.push(format!(
+            "plant{}: {} — not the dissertation's ideal plant (docs/plant.md)",
+            preset.map_or(String::new(), |p| format!(".preset = \"{p}\"")),
+            hw.effects.join(", ")
+        ));
+    }
+    if s.sensors.differentiation == "exact" {
+        v.push(
+            "sensors.differentiation = \"exact\": the plant's own velocity and acceleration, a diagnostic, not the dissertation's method"
+                .to_string(),
+        );
+    }
+    v
+}
+
+/// Build and check everything a scenario names without running it: the errors `run_scenario`
+/// would give before its first step.
+pub fn check_scenario(loaded: &LoadedScenario) -> ExperimentResult<()> {
+    build(loaded).map(|_| ())
+}
