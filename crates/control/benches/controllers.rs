@@ -250,6 +250,13 @@ fn task_sample(
                 TaskKind::Joint { joints } => {
                     (joints.iter().map(|&j| q[j]).collect(), nalgebra::Matrix3::identity())
                 }
+                TaskKind::Pointing { frame, axis, basis } => {
+                    let r = frame_placement(model, data, model.frame_id(frame).unwrap()).unwrap().rotation;
+                    (
+                        tdectl_control::pointing_coordinates(&r, axis, basis).to_vec(),
+                        nalgebra::Matrix3::identity(),
+                    )
+                }
             })
             .collect()
     };

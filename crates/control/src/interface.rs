@@ -100,6 +100,51 @@ pub enum TaskKind {
         /// Joint indices (q order).
         joints: Vec<usize>,
     },
+    /// Pointing of a frame's axis (2 DoF, rotation about the axis left free): the world direction
+    /// a = R·`axis` of the frame's unit axis, by its components along two world directions
+    /// `basis`, x = [b₁·a, b₂·a]. With b₁, b₂ orthogonal to a target direction d the target is
+    /// x_d = [b₁·d, b₂·d] = 0 and the task is met when a = d (on the hemisphere about d).
+    Pointing {
+        /// Frame (link) name.
+        frame: String,
+        /// The pointed axis in the frame's coordinates (unit).
+        axis: [f64; 3],
+        /// b₁, b₂: world unit vectors, orthogonal to each other.
+        basis: [[f64; 3]; 2],
+    },
+}
+
+impl TaskKind {
+    /// Number of task coordinates.
+    pub fn dim(&self) -> usize {
+        match self {
+            Self::Position { axes, .. } => axes.len(),
+            Self::Orientation { .. } => 3,
+            Self::Joint { joints } => joints.len(),
+            Self::Pointing { .. } => 2,
+        }
+    }
+
+    /// A frame-attached task's frame.
+    pub fn frame(&self) -> Option<&str> {
+        match self {
+            Self::Position { frame, .. } | Self::Orientation { frame } | Self::Pointing { frame, .. } => {
+                Some(frame)
+            }
+            Self::Joint { .. } => None,
+        }
+    }
+}
+
+/// The coordinates [b₁·a, b₂·a] of a pointing task with frame rotation `rotation` (world from frame):
+/// a = R·`axis` (see [`TaskKind::Pointing`]).
+pub fn pointing_coordinates(
+    rotation: &nalgebra::Matrix3<f64>,
+    axis: &[f64; 3],
+    basis: &[[f64; 3]; 2],
+) -> [f64; 2] {
+    let a = rotation * nalgebra::Vector3::from(*axis);
+    basis.map(|b| nalgebra::Vector3::from(b).dot(&a))
 }
 
 /// Desired motion of one task at one priority level.

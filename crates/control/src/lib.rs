@@ -43,5 +43,6 @@ pub use task::{hqp, osf, tdeosf};
 
 pub use error::{ControlError, ControlResult};
 pub use interface::{
-    Controller, JointTarget, Measurement, QpSnapshot, ReferenceSample, TaskKind, TaskTarget,
+    pointing_coordinates, Controller, JointTarget, Measurement, QpSnapshot, ReferenceSample, TaskKind,
+    TaskTarget,
 };

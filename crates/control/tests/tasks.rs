@@ -19,7 +19,14 @@ fn target(name: &str, kind: TaskKind, level: usize, x: &[f64]) -> TaskTarget {
 }
 
 fn spec(t: &TaskTarget) -> TaskSpec {
-    TaskSpec { name: t.name.clone(), kind: t.kind.clone(), level: t.level, stiffness: 200.0, damping: 10.0 }
+    TaskSpec {
+        name: t.name.clone(),
+        kind: t.kind.clone(),
+        level: t.level,
+        stiffness: 200.0,
+        damping: 10.0,
+        weight: 1.0,
+    }
 }
 
 #[test]
@@ -117,6 +124,7 @@ fn bad_task_definitions_are_named() {
         level,
         stiffness: 200.0,
         damping: 10.0,
+        weight: 1.0,
     };
     assert!(err(&[pos("nope", vec![0], 1)]).contains("\"nope\""));
     assert!(err(&[pos("ee", vec![0, 0], 1)]).contains("axes"));
@@ -134,8 +142,18 @@ fn bad_task_definitions_are_named() {
         level: 1,
         stiffness: 1.0,
         damping: 1.0,
+        weight: 1.0,
     };
     assert!(err(&[joints]).contains("joints"));
+    let mut bad_weight = pos("ee", vec![0], 1);
+    bad_weight.weight = 0.0;
+    assert!(err(&[bad_weight]).contains("weight = 0"));
+    let pointing = |axis: [f64; 3], basis: [[f64; 3]; 2]| TaskSpec {
+        kind: TaskKind::Pointing { frame: "ee".into(), axis, basis },
+        ..pos("ee", vec![0], 1)
+    };
+    assert!(err(&[pointing([1.0, 1.0, 0.0], [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])]).contains("unit vector"));
+    assert!(err(&[pointing([1.0, 0.0, 0.0], [[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])]).contains("orthogonal"));
     // More rows on a level than joints: never met.
     let too_many = [
         pos("ee", vec![0, 1, 2], 1),
@@ -150,4 +168,36 @@ fn bad_task_definitions_are_named() {
         vec![target("p", TaskKind::Position { frame: "ee".into(), axes: vec![0] }, 1, &[0.1])],
     );
     assert!(tasks.evaluate(&[0.0; 3], &[0.0; 3], &r, &mut s).unwrap_err().to_string().contains("expected 2"));
+}
+
+#[test]
+fn pointing_rows_match_finite_differences_in_velocity_and_drift() {
+    // x = [b₁·a, b₂·a] with a = R·axis: J q̇ = dx/dt and J̇q̇ = d²x/dt² along q(t) = q + t q̇.
+    let model = robots::load("iiwa14").unwrap();
+    let s = 0.5f64.sqrt();
+    let kind =
+        TaskKind::Pointing { frame: "tcp".into(), axis: [0.0, s, s], basis: [[1.0, 0.0, 0.0], [0.0, s, -s]] };
+    let reference = ReferenceSample::tasks(0.0, vec![target("point", kind, 1, &[0.1, -0.2])]);
+    let tasks = Tasks::new(&model, &[spec(&reference.tasks[0])]).unwrap();
+    assert_eq!(tasks.rows(), 2);
+    let (mut a, mut b) = (tasks.state(), tasks.state());
+    for case in 0..10 {
+        let c = case as f64;
+        let q: Vec<f64> = (0..7).map(|i| 0.8 * ((i as f64 + 1.0) * 0.9 + c).sin()).collect();
+        let v: Vec<f64> = (0..7).map(|i| ((i as f64) * 1.1 - c).cos()).collect();
+        tasks.evaluate(&q, &v, &reference, &mut a).unwrap();
+        let h = 1e-4;
+        let at = |t: f64, out: &mut tdectl_control::task::TaskState| {
+            let qt: Vec<f64> = q.iter().zip(&v).map(|(q, v)| q + t * v).collect();
+            tasks.evaluate(&qt, &v, &reference, out).unwrap();
+            out.error.clone()
+        };
+        let (ep, em, e0) = (at(h, &mut b), at(-h, &mut b), a.error.clone());
+        for r in 0..2 {
+            let vel = (ep[r] - em[r]) / (2.0 * h);
+            let acc = (ep[r] - 2.0 * e0[r] + em[r]) / (h * h);
+            assert!((vel - a.velocity[r]).abs() < 1e-6 * (1.0 + vel.abs()), "case {case} row {r}: J q̇");
+            assert!((acc - a.jdot_qdot[r]).abs() < 1e-4 * (1.0 + acc.abs()), "case {case} row {r}: J̇ q̇");
+        }
+    }
 }

@@ -11,7 +11,7 @@ use crate::scenario::HealthSpec;
 use crate::summary::Summary;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
-use tdectl_control::{ReferenceSample, TaskKind, TaskTarget};
+use tdectl_control::{pointing_coordinates, ReferenceSample, TaskKind, TaskTarget};
 use tdectl_model::analysis::tde_condition;
 use tdectl_model::spatial::{rotation_exp, rotation_log, Placement, Vec3};
 use tdectl_model::{crba, forward_kinematics, frame_jacobian, frame_placement, Data, JointKind, Model};
@@ -523,6 +523,16 @@ fn stacked_jacobian(
             TaskKind::Joint { joints } => {
                 rows.extend(joints.iter().map(|&j| (0..n).map(|c| f64::from(u8::from(c == j))).collect()));
             }
+            TaskKind::Pointing { frame, axis, basis } => {
+                // d(b·a)/dt = (a × b)·ω with a = R·axis.
+                let id = model.frame_id(frame).ok()?;
+                let jac = frame_jacobian(model, data, q, id).ok()?.clone_owned();
+                let a = frame_placement(model, data, id).ok()?.rotation * Vec3::from(*axis);
+                for b in basis {
+                    let axb = a.cross(&Vec3::from(*b));
+                    rows.push((0..n).map(|c| (0..3).map(|k| axb[k] * jac[(3 + k, c)]).sum()).collect());
+                }
+            }
         }
     }
     Some(DMatrix::from_fn(rows.len(), n, |r, c| rows[r][c]))
@@ -590,22 +600,7 @@ fn null_space_check(
 /// A bound on how far a frame can get from the origin of the first joint of its chain: the sum
 /// of the distances between consecutive joint origins and to the frame, plus prismatic travel.
 fn reach(model: &Model, frame: &str) -> Option<(Vec3, f64)> {
-    let f = model.frame(model.frame_id(frame).ok()?).ok()?;
-    let mut r = f.placement.translation.norm();
-    let mut body = f.body;
-    let mut center = Vec3::zeros();
-    while let Some(i) = body {
-        let j = &model.joints()[i];
-        if j.kind == JointKind::Prismatic {
-            r += j.limits.lower.abs().max(j.limits.upper.abs());
-        }
-        match j.parent {
-            Some(_) => r += j.placement.translation.norm(),
-            None => center = j.placement.translation,
-        }
-        body = j.parent;
-    }
-    r.is_finite().then_some((center, r))
+    tdectl_model::analysis::frame_reach(model, model.frame_id(frame).ok()?)
 }
 
 /// `task_unreachable`: a position target beyond the arm's reach, or a task error that stays above
@@ -642,6 +637,7 @@ fn task_coordinates(task: &TaskTarget) -> Vec<String> {
             ["ox", "oy", "oz"].iter().map(|a| format!("{}.{a}", task.name)).collect()
         }
         TaskKind::Joint { joints } => joints.iter().map(|j| format!("{}.q{j}", task.name)).collect(),
+        TaskKind::Pointing { .. } => ["b1", "b2"].iter().map(|a| format!("{}.{a}", task.name)).collect(),
     }
 }
 
@@ -745,6 +741,11 @@ fn task_error(
         }
         TaskKind::Joint { joints } => {
             joints.iter().zip(refs).map(|(&j, c)| (c[k] - qk[j]).powi(2)).sum::<f64>().sqrt()
+        }
+        TaskKind::Pointing { frame, axis, basis } => {
+            let Some(p) = placement(data, frame)? else { return Ok(None) };
+            let x = pointing_coordinates(&p.rotation, axis, basis);
+            x.iter().zip(refs).map(|(x, c)| (c[k] - x).powi(2)).sum::<f64>().sqrt()
         }
     }))
 }

@@ -9,7 +9,7 @@ use crate::metrics::{ErrorStats, JointCost, TaskCost};
 use crate::scenario::Scenario;
 use crate::summary::{Costs, Violations, WatchdogStats};
 use tdectl_control::task::{TaskState, Tasks};
-use tdectl_control::{ReferenceSample, TaskKind};
+use tdectl_control::{pointing_coordinates, ReferenceSample, TaskKind};
 use tdectl_model::spatial::{rotation_exp, rotation_log, Vec3};
 use tdectl_model::{forward_kinematics, frame_placement, Data, FrameId, Model};
 use tdectl_sim::StepRecord;
@@ -52,6 +52,11 @@ pub(crate) fn task_infos(model: &Model, sample: &ReferenceSample) -> ExperimentR
                 None,
                 joints.iter().map(|j| format!("{}.q{j}", t.name)).collect(),
                 joints.iter().map(|&j| joint_units(model, j).0).collect(),
+            ),
+            TaskKind::Pointing { frame, .. } => (
+                Some(model.frame_id(frame)?),
+                ["b1", "b2"].iter().map(|a| format!("{}.{a}", t.name)).collect(),
+                vec!["1"; 2],
             ),
         };
         out.push(TaskInfo { frame, kind: t.kind.clone(), coords, units });
@@ -96,6 +101,14 @@ fn task_values(
                 for (c, j) in joints.iter().enumerate() {
                     values.push(q[*j]);
                     errors.push(t.x[c] - q[*j]);
+                }
+            }
+            TaskKind::Pointing { axis, basis, .. } => {
+                let r =
+                    frame_placement(model, data, info.frame.expect("pointing task has a frame"))?.rotation;
+                for (c, x) in pointing_coordinates(&r, axis, basis).into_iter().enumerate() {
+                    values.push(x);
+                    errors.push(t.x[c] - x);
                 }
             }
         }

@@ -76,6 +76,29 @@ pub fn tde_spectral_radius(m: &DMatrix<f64>, m_bar_diagonal: &[f64]) -> f64 {
     a.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
 }
 
+/// The reach of a frame: the world position of its chain's first joint and an upper bound on the
+/// frame's distance from it (the lengths of the joint offsets along the chain, plus each prismatic
+/// joint's largest travel). A target farther away can never be reached; `None` when the bound is
+/// not finite (an unlimited prismatic joint).
+pub fn frame_reach(model: &crate::Model, frame: crate::FrameId) -> Option<(crate::spatial::Vec3, f64)> {
+    let f = model.frame(frame).ok()?;
+    let mut r = f.placement.translation.norm();
+    let mut body = f.body;
+    let mut center = crate::spatial::Vec3::zeros();
+    while let Some(i) = body {
+        let j = &model.joints()[i];
+        if j.kind == crate::JointKind::Prismatic {
+            r += j.limits.lower.abs().max(j.limits.upper.abs());
+        }
+        match j.parent {
+            Some(_) => r += j.placement.translation.norm(),
+            None => center = j.placement.translation,
+        }
+        body = j.parent;
+    }
+    r.is_finite().then_some((center, r))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -215,6 +215,8 @@ fn target_ranges(kind: &TaskKind, robot: &Robot, j: usize) -> (f64, f64, f64, f6
             }
         }
         TaskKind::Orientation { .. } => (0.0, 0.0, 3.0, 30.0),
+        // Components of a unit direction.
+        TaskKind::Pointing { .. } => (0.0, 1.0, 3.0, 30.0),
         TaskKind::Joint { joints } => {
             let (lo, hi) = robot.position[joints[j]];
             (0.5 * (lo + hi), 0.55 * (hi - lo), 1.5 * robot.velocity[joints[j]], 100.0)

@@ -220,6 +220,8 @@ pub struct Himpc {
     /// K_P, K_V per row (the tasks', then the null-damping rows).
     kp: Vec<f64>,
     kv: Vec<f64>,
+    /// Each row's task weight within its level's Qᵢ (1 for the null-damping rows).
+    weight: Vec<f64>,
     task_rows: usize,
     /// Joint-limit rows (constant): q̇ at steps 1 … N, then q at steps 2 … N.
     c: DMatrix<f64>,
@@ -341,6 +343,8 @@ struct LevelRows {
     /// K_P, K_V per row.
     kp: Vec<f64>,
     kv: Vec<f64>,
+    /// The task's weight within its level's Qᵢ, per row.
+    weight: Vec<f64>,
     /// Rows of each level.
     ranges: Vec<Range<usize>>,
     /// Qᵢ and Rᵢ weights per level.
@@ -353,16 +357,18 @@ impl LevelRows {
         let task_rows = cfg.tasks.rows();
         let mut kp: Vec<f64> = cfg.tasks.stiffness().iter().copied().collect();
         let mut kv: Vec<f64> = cfg.tasks.damping().iter().copied().collect();
+        let mut weight: Vec<f64> = cfg.tasks.weight().iter().copied().collect();
         let mut ranges: Vec<Range<usize>> = (0..r).map(|l| cfg.tasks.level_rows(l)).collect();
         let (mut q_weights, mut r_weights) = (cfg.task_weight.clone(), cfg.input_weight.clone());
         if let Some(d) = cfg.null_damping {
             kp.extend(std::iter::repeat(0.0).take(n));
             kv.extend(std::iter::repeat(d).take(n));
+            weight.extend(std::iter::repeat(1.0).take(n));
             ranges.push(task_rows..task_rows + n);
             q_weights.push(cfg.task_weight[r - 1]);
             r_weights.push(cfg.input_weight[r - 1]);
         }
-        Self { kp, kv, ranges, q_weights, r_weights }
+        Self { kp, kv, weight, ranges, q_weights, r_weights }
     }
 }
 
@@ -506,11 +512,12 @@ impl Himpc {
             levels.push(Level::new(&cfg, l, range, &rows, above, &c, &lb, &ub)?);
             above += m;
         }
-        let LevelRows { kp, kv, .. } = rows;
+        let LevelRows { kp, kv, weight, .. } = rows;
         let rows = kp.len();
         Ok(Self {
             kp,
             kv,
+            weight,
             task_rows,
             name: cfg.name,
             n,
@@ -681,7 +688,10 @@ impl Himpc {
                     for b in 0..n {
                         let mut v = 0.0;
                         for (k, row) in lv.rows.clone().enumerate() {
-                            v += self.g[(row, a)] * lv.ww[(s * nh + s2) * m + k] * self.g[(row, b)];
+                            v += self.g[(row, a)]
+                                * lv.ww[(s * nh + s2) * m + k]
+                                * self.g[(row, b)]
+                                * self.weight[row];
                         }
                         let v = 2.0 * lv.q_w * v;
                         lv.h[(s * n + a, s2 * n + b)] = v;
@@ -699,7 +709,7 @@ impl Himpc {
                     for j in s..nh {
                         sum += lv.w[(j * nh + s) * m + k] * lv.c[j * m + k];
                     }
-                    v += self.g[(row, a)] * sum;
+                    v += self.g[(row, a)] * sum * self.weight[row];
                 }
                 lv.f[s * n + a] = 2.0 * lv.q_w * v;
             }

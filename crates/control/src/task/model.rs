@@ -21,6 +21,9 @@ pub struct TaskSpec {
     pub stiffness: f64,
     /// K_V (damping), > 0.
     pub damping: f64,
+    /// Weight of the task's rows within its level's cost (1 = the level's Qᵢ alone), > 0; read by
+    /// the controllers with a cost per level (HIMPC, HIQP).
+    pub weight: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -28,6 +31,7 @@ enum Resolved {
     Position { frame: FrameId, axes: Vec<usize> },
     Orientation { frame: FrameId },
     Joint { joints: Vec<usize> },
+    Pointing { frame: FrameId, axis: Vec3, basis: [Vec3; 2] },
 }
 
 #[derive(Clone, Debug)]
@@ -46,6 +50,7 @@ pub struct Tasks {
     levels: Vec<Range<usize>>,
     stiffness: DVector<f64>,
     damping: DVector<f64>,
+    weight: DVector<f64>,
 }
 
 /// Everything a controller needs of the tasks at one instant, stacked over all rows
@@ -90,7 +95,7 @@ fn check_levels_and_gains(specs: &[TaskSpec]) -> ControlResult<usize> {
         if s.level == 0 {
             return Err(bad(f("level"), "0".into(), "levels start at 1 (the highest priority)"));
         }
-        for (k, v) in [("stiffness", s.stiffness), ("damping", s.damping)] {
+        for (k, v) in [("stiffness", s.stiffness), ("damping", s.damping), ("weight", s.weight)] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(bad(f(k), v.to_string(), "must be finite and > 0"));
             }
@@ -138,6 +143,22 @@ fn resolve(model: &Model, i: usize, s: &TaskSpec) -> ControlResult<(Resolved, us
             }
             (Resolved::Joint { joints: joints.clone() }, joints.len())
         }
+        TaskKind::Pointing { frame: name, axis, basis } => {
+            let unit = |k: &str, v: &[f64; 3]| {
+                let u = Vec3::from(*v);
+                if u.iter().all(|x| x.is_finite()) && (u.norm() - 1.0).abs() < 1e-9 {
+                    Ok(u)
+                } else {
+                    Err(bad(f(k), format!("{v:?}"), "must be a unit vector"))
+                }
+            };
+            let axis = unit("axis", axis)?;
+            let basis = [unit("basis[0]", &basis[0])?, unit("basis[1]", &basis[1])?];
+            if basis[0].dot(&basis[1]).abs() > 1e-9 {
+                return Err(bad(f("basis"), format!("{:?}", s.kind), "b₁ and b₂ must be orthogonal"));
+            }
+            (Resolved::Pointing { frame: frame(name)?, axis, basis }, 2)
+        }
     };
     if m == 0 {
         return Err(bad(f("kind"), format!("{:?}", s.kind), "a task needs at least one coordinate"));
@@ -157,7 +178,7 @@ impl Tasks {
         order.sort_by_key(|&i| specs[i].level); // stable: task order kept within a level
         let mut tasks = Vec::with_capacity(specs.len());
         let mut levels: Vec<Option<Range<usize>>> = vec![None; r];
-        let (mut stiffness, mut damping) = (Vec::new(), Vec::new());
+        let (mut stiffness, mut damping, mut weight) = (Vec::new(), Vec::new(), Vec::new());
         let mut row = 0;
         for &i in &order {
             let s = &specs[i];
@@ -167,6 +188,7 @@ impl Tasks {
             tasks.push(Task { name: s.name.clone(), kind, rows: row..row + m });
             stiffness.extend(std::iter::repeat(s.stiffness).take(m));
             damping.extend(std::iter::repeat(s.damping).take(m));
+            weight.extend(std::iter::repeat(s.weight).take(m));
             row += m;
         }
         let levels: Vec<Range<usize>> = levels.into_iter().map(|l| l.unwrap_or(0..0)).collect();
@@ -185,6 +207,7 @@ impl Tasks {
             levels,
             stiffness: DVector::from_vec(stiffness),
             damping: DVector::from_vec(damping),
+            weight: DVector::from_vec(weight),
         })
     }
 
@@ -212,6 +235,7 @@ impl Tasks {
                 level: t.level,
                 stiffness: stiffness[i],
                 damping: damping[i],
+                weight: 1.0,
             })
             .collect();
         let tasks = Self::new(model, &specs)?;
@@ -250,6 +274,31 @@ impl Tasks {
     /// K_V per row.
     pub fn damping(&self) -> &DVector<f64> {
         &self.damping
+    }
+
+    /// Cost weight per row (1 unless the task says otherwise).
+    pub fn weight(&self) -> &DVector<f64> {
+        &self.weight
+    }
+
+    /// Replace the tasks' cost weights, one per task in the order they were given (> 0).
+    pub fn with_weights(mut self, weights: &[f64]) -> ControlResult<Self> {
+        if weights.len() != self.tasks.len() {
+            return Err(bad(
+                "weight".into(),
+                format!("{weights:?}"),
+                &format!("needs one value per task ({})", self.tasks.len()),
+            ));
+        }
+        for (i, (t, &w)) in self.tasks.iter().zip(weights).enumerate() {
+            if !(w.is_finite() && w > 0.0) {
+                return Err(bad(format!("tasks[{i}].weight"), w.to_string(), "must be finite and > 0"));
+            }
+            for r in t.rows.clone() {
+                self.weight[r] = w;
+            }
+        }
+        Ok(self)
     }
 
     /// Task names in row order of their first row.
@@ -339,6 +388,27 @@ impl Tasks {
                     for c in 0..3 {
                         out.error[r0 + c] = e[c];
                         out.jdot_qdot[r0 + c] = acc[3 + c];
+                    }
+                }
+                Resolved::Pointing { frame, axis, basis } => {
+                    tdectl_model::forward_kinematics(model, &mut out.data, q)?;
+                    let a = frame_placement(model, &out.data, *frame)?.rotation * axis;
+                    let acc = frame_jdot_qdot(model, &mut out.data, q, v, *frame)?;
+                    let alpha = Vec3::new(acc[3], acc[4], acc[5]);
+                    let jac = frame_jacobian(model, &mut out.data, q, *frame)?;
+                    let mut omega = Vec3::zeros();
+                    for (col, &vc) in v.iter().enumerate() {
+                        omega += Vec3::new(jac[(3, col)], jac[(4, col)], jac[(5, col)]) * vc;
+                    }
+                    // d(b·a)/dt = b·(ω × a) = (a × b)·ω; the drift adds b·(ω × (ω × a)).
+                    for (c, b) in basis.iter().enumerate() {
+                        let axb = a.cross(b);
+                        let mut row = out.jacobian.row_mut(r0 + c);
+                        for col in 0..row.len() {
+                            row[col] = axb.x * jac[(3, col)] + axb.y * jac[(4, col)] + axb.z * jac[(5, col)];
+                        }
+                        out.error[r0 + c] = b.dot(&a) - target.x[c];
+                        out.jdot_qdot[r0 + c] = axb.dot(&alpha) + b.dot(&omega.cross(&omega.cross(&a)));
                     }
                 }
                 Resolved::Joint { joints } => {
