@@ -108,6 +108,13 @@ pub fn build_reference(
             robot_must_be(model, "rt3", "planar3", 3)?;
             Box::new(Rt3::new()?)
         }
+        ReferenceSpec::Tasks => {
+            return Err(ExperimentError::Scenario {
+                key: "reference.kind".into(),
+                value: "\"tasks\"".into(),
+                reason: "the reference of [[tasks]] starts from initial_q: build it with the scenario".into(),
+            })
+        }
         ReferenceSpec::Rt4 { levels } => {
             robot_must_be(model, "rt4", "iiwa14", 7)?;
             match levels {
@@ -134,13 +141,49 @@ fn dim(key: &str, v: &[f64], n: usize) -> ExperimentResult<()> {
     }
 }
 
+/// The scenario's reference and start configuration: for `[[tasks]]`, `initial_q` and the tasks'
+/// reference from it; else the reference of `[reference]` and where it starts.
+pub(crate) fn reference_and_start(
+    s: &Scenario,
+    model: &Model,
+    base: &Path,
+) -> ExperimentResult<(Box<dyn Reference>, Vec<f64>)> {
+    match (&s.reference, s.tasks.is_empty()) {
+        (ReferenceSpec::Tasks, true) => Err(ExperimentError::Scenario {
+            key: "reference".into(),
+            value: "(missing)".into(),
+            reason: "a scenario needs a [reference] or a task hierarchy in [[tasks]]".into(),
+        }),
+        (ReferenceSpec::Tasks, false) => {
+            let Some(q0) = &s.initial_q else {
+                return Err(ExperimentError::Scenario {
+                    key: "initial_q".into(),
+                    value: "(missing)".into(),
+                    reason: "required with [[tasks]] (the tasks' start values come from it)".into(),
+                });
+            };
+            check_initial_q(model, q0)?;
+            Ok((crate::tasks::task_reference(s, model, base, q0)?, q0.clone()))
+        }
+        (_, false) => Err(ExperimentError::Scenario {
+            key: "reference.kind".into(),
+            value: format!("{:?}", s.reference),
+            reason: "give the reference either in [reference] or as [[tasks]], not both".into(),
+        }),
+        (spec, true) => {
+            let reference = build_reference(spec, model, base, s.duration)?;
+            let q0 = initial_configuration(s, model, reference.as_ref())?;
+            Ok((reference, q0))
+        }
+    }
+}
+
 /// `initial_q`, or where the reference starts.
 pub fn initial_configuration(
     s: &Scenario,
     model: &Model,
     reference: &dyn Reference,
 ) -> ExperimentResult<Vec<f64>> {
-    let n = model.nv();
     let q0 = match (&s.initial_q, &s.reference) {
         (Some(q), _) => q.clone(),
         (None, ReferenceSpec::Rt1) => PlanarCircleParams::rt1().q0.to_vec(),
@@ -162,7 +205,13 @@ pub fn initial_configuration(
             }
         }
     };
-    dim("initial_q", &q0, n)?;
+    check_initial_q(model, &q0)?;
+    Ok(q0)
+}
+
+/// `initial_q`: one finite value per joint, inside the joint's limits.
+fn check_initial_q(model: &Model, q0: &[f64]) -> ExperimentResult<()> {
+    dim("initial_q", q0, model.nv())?;
     for (i, (q, j)) in q0.iter().zip(model.joints()).enumerate() {
         if !(q.is_finite() && *q >= j.limits.lower && *q <= j.limits.upper) {
             return Err(ExperimentError::Scenario {
@@ -178,7 +227,7 @@ pub fn initial_configuration(
             });
         }
     }
-    Ok(q0)
+    Ok(())
 }
 
 /// What a scenario makes its run read (the scenario file's folder, a URDF, a CSV reference): an
@@ -194,6 +243,13 @@ pub fn input_files(loaded: &LoadedScenario) -> Vec<PathBuf> {
     }
     if let ReferenceSpec::Csv { path } = &s.reference {
         files.push(resolve(path));
+    }
+    for task in &s.tasks {
+        for seg in task.reference.iter().chain(&task.segments) {
+            if let crate::tasks::SegmentEntry::Csv { path, .. } = seg {
+                files.push(resolve(path));
+            }
+        }
     }
     files
 }
@@ -721,8 +777,7 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
     let s = &loaded.scenario;
     let model = load_model(s, &loaded.base_dir)?;
     let n = model.nv();
-    let reference = build_reference(&s.reference, &model, &loaded.base_dir, s.duration)?;
-    let q0 = initial_configuration(s, &model, reference.as_ref())?;
+    let (reference, q0) = reference_and_start(s, &model, &loaded.base_dir)?;
     let hw = hardware::resolve(s, &model)?;
     let plant = plant(s, &model, &q0, &hw)?;
     let true_model = rigid_equivalent(&model, &plant)?;
@@ -785,7 +840,7 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
     } else {
         // The controller's gains if it tracks the tasks through (4.3), else Tables 4.1 / 4.5.
         let (kp, kd) = section.task_gains();
-        Some(task_hierarchy(&model, &template, &kp, &kd)?)
+        Some(task_hierarchy(&model, &template, s, &kp, &kd, true)?)
     };
     Ok(Parts {
         model: true_model,
@@ -849,8 +904,7 @@ pub(crate) fn with_tuning_inputs<T>(
     let s = &loaded.scenario;
     let model = load_model(s, &loaded.base_dir)?;
     let n = model.nv();
-    let reference = build_reference(&s.reference, &model, &loaded.base_dir, s.duration)?;
-    let q0 = initial_configuration(s, &model, reference.as_ref())?;
+    let (reference, q0) = reference_and_start(s, &model, &loaded.base_dir)?;
     let hw = hardware::resolve(s, &model)?;
     let (limits, _) = limits(s, &model)?;
     let settings = sensor_settings(s, n, &hw)?;

@@ -36,6 +36,7 @@ mod record;
 mod runner;
 pub mod scenario;
 mod summary;
+pub mod tasks;
 pub mod tde_tuning;
 
 pub use bench::{bench_scenario, BenchReport};

@@ -44,8 +44,12 @@ pub struct Scenario {
     /// Sensor options.
     #[serde(default)]
     pub sensors: SensorSpec,
-    /// The reference.
+    /// The reference (omitted with `[[tasks]]`, whose entries carry their own).
+    #[serde(default = "ReferenceSpec::tasks")]
     pub reference: ReferenceSpec,
+    /// A task hierarchy with a reference per task (docs/scenarios.md, "Task hierarchies").
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tasks: Vec<crate::tasks::TaskEntry>,
     /// The controller.
     pub controller: ControllerSpec,
     /// Limits given to constrained controllers and checked in the summary (default: URDF).
@@ -478,6 +482,15 @@ pub enum ReferenceSpec {
         #[serde(default)]
         levels: Option<usize>,
     },
+    /// The scenario's `[[tasks]]` (the default when `[reference]` is omitted).
+    Tasks,
+}
+
+impl ReferenceSpec {
+    /// `[reference]` omitted: the `[[tasks]]` entries are the reference.
+    pub fn tasks() -> Self {
+        Self::Tasks
+    }
 }
 
 /// One injected fault.

@@ -403,11 +403,13 @@ pub fn suggest_m_bar(
     for (shape, rule) in [(effective, "min_q 1/(M(q)⁻¹)_ii"), (diagonal, "min_q M_ii(q)")] {
         let s = scale_for(inertias, &shape, &cap)?;
         let margin = condition_over(inertias, &m_bar_for(&shape, &cap, s))?.margin;
-        if best.as_ref().is_none_or(|b| margin > b.0) {
+        if best.as_ref().map_or(true, |b| margin > b.0) {
             best = Some((margin, shape, s, rule));
         }
     }
-    let (_, shape, s, rule) = best.expect("two shapes");
+    let Some((_, shape, s, rule)) = best else {
+        return Err(bad("robot", "M(q)".into(), "no M̄ shape could be scaled"));
+    };
     let m_bar = m_bar_for(&shape, &cap, s);
     let condition = condition_over(inertias, &m_bar)?;
     let binding = (0..n)

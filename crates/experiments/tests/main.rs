@@ -15,6 +15,7 @@ mod plot_log;
 mod qp_dump;
 mod rate_budget;
 mod scenario_runner;
+mod task_files;
 mod tde_tuning;
 
 #[test]

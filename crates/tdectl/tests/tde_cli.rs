@@ -32,7 +32,12 @@ fn assert_suggestion_sound(v: &Value) {
     let limit = floats(&v["torque_limit"]);
     for (i, (m, sigma)) in floats(&s["m_bar"]).iter().zip(floats(&s["qdd_noise"])).enumerate() {
         assert!(*m > 0.0);
-        assert!(m * sigma <= budget * limit[i] * (1.0 + 1e-9), "joint {i}: {} > {}", m * sigma, budget * limit[i]);
+        assert!(
+            m * sigma <= budget * limit[i] * (1.0 + 1e-9),
+            "joint {i}: {} > {}",
+            m * sigma,
+            budget * limit[i]
+        );
     }
 }
 
@@ -100,7 +105,8 @@ fn a_urdf_robot_takes_the_suggestion_and_check_runs_it_without_writing() {
     let run = tdectl(&["run", f, "--out", out.to_str().unwrap(), "--no-plots"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     assert!(String::from_utf8_lossy(&run.stdout).contains("M̄ suggested"));
-    let summary: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "ok");
     let suggested = &summary["m_bar_suggested"];
     assert_eq!(suggested["m_bar"].as_array().unwrap().len(), 7);

@@ -367,33 +367,71 @@ pub(crate) fn m_bar_ch4(spec: &Option<ScalarOrVec>, s: &Scenario, n: usize) -> E
     }
 }
 
-/// The reference's tasks with K_P, K_V per task (Tables 4.1 / 4.5 by default: 200 / 10 for the
-/// first task, 50 / 5 for the others).
+/// The reference's tasks with K_P, K_V per task: from the scenario's `[[tasks]]` when it has them
+/// (each task's `kp`, `kv`, and `weight` for a controller with a cost per level, `takes_weight`),
+/// else `controller.stiffness` / `controller.damping`; by default Tables 4.1 / 4.5: 200 / 10 for
+/// the first task, 50 / 5 for the others.
 pub(crate) fn task_hierarchy(
     model: &Model,
     template: &ReferenceSample,
+    scenario: &Scenario,
     stiffness: &Option<ScalarOrVec>,
     damping: &Option<ScalarOrVec>,
+    takes_weight: bool,
 ) -> ExperimentResult<Tasks> {
     let k = template.tasks.len();
     if k == 0 {
         return Err(ExperimentError::Scenario {
             key: "reference.kind".into(),
             value: "(joint reference)".into(),
-            reason: "a task-space controller needs a task reference (rt1 … rt4, cartesian_waypoints)".into(),
+            reason:
+                "a task-space controller needs a task reference ([[tasks]], rt1 … rt4, cartesian_waypoints)"
+                    .into(),
         });
     }
-    let default =
-        |first: f64, rest: f64| (0..k).map(|i| if i == 0 { first } else { rest }).collect::<Vec<_>>();
-    let kp = match stiffness {
-        Some(v) => v.expand("controller.stiffness", k)?,
-        None => default(200.0, 50.0),
+    let default = |i: usize, first: f64, rest: f64| if i == 0 { first } else { rest };
+    let file = crate::tasks::file_gains(scenario).filter(|g| g.len() == k);
+    let Some(file) = file else {
+        let kp = match stiffness {
+            Some(v) => v.expand("controller.stiffness", k)?,
+            None => (0..k).map(|i| default(i, 200.0, 50.0)).collect(),
+        };
+        let kd = match damping {
+            Some(v) => v.expand("controller.damping", k)?,
+            None => (0..k).map(|i| default(i, 10.0, 5.0)).collect(),
+        };
+        return Ok(Tasks::from_reference(model, template, &kp, &kd)?);
     };
-    let kd = match damping {
-        Some(v) => v.expand("controller.damping", k)?,
-        None => default(10.0, 5.0),
-    };
-    Ok(Tasks::from_reference(model, template, &kp, &kd)?)
+    for (key, given) in
+        [("controller.stiffness", stiffness.is_some()), ("controller.damping", damping.is_some())]
+    {
+        if given {
+            return Err(ExperimentError::Scenario {
+                key: key.into(),
+                value: "(given)".into(),
+                reason: "with [[tasks]] the gains are each task's `kp` and `kv`".into(),
+            });
+        }
+    }
+    let kp: Vec<f64> =
+        file.iter().enumerate().map(|(i, g)| g.kp.unwrap_or(default(i, 200.0, 50.0))).collect();
+    let kd: Vec<f64> = file.iter().enumerate().map(|(i, g)| g.kv.unwrap_or(default(i, 10.0, 5.0))).collect();
+    let tasks = Tasks::from_reference(model, template, &kp, &kd)?;
+    if !file.iter().any(|g| g.weight.is_some()) {
+        return Ok(tasks);
+    }
+    if !takes_weight {
+        return Err(ExperimentError::Scenario {
+            key: "tasks.weight".into(),
+            value: format!("{:?}", file.iter().map(|g| g.weight).collect::<Vec<_>>()),
+            reason: format!(
+                "{} has no cost per level to weight: only himpc and hiqp read it",
+                scenario.controller.kind()
+            ),
+        });
+    }
+    let w: Vec<f64> = file.iter().map(|g| g.weight.unwrap_or(1.0)).collect();
+    Ok(tasks.with_weights(&w)?)
 }
 
 /// The model a model-based controller is given: the nominal one (default) or the plant's.

@@ -59,7 +59,7 @@ impl TaskBaselineSpec {
     }
 
     fn tasks(&self, c: &BuildContext) -> ExperimentResult<Tasks> {
-        task_hierarchy(c.model, c.template, &self.stiffness, &self.damping)
+        task_hierarchy(c.model, c.template, c.scenario, &self.stiffness, &self.damping, false)
     }
 
     fn gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {

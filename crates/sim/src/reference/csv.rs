@@ -51,6 +51,16 @@ impl CsvTrajectory {
         Self::parse(text, n, "<text>")
     }
 
+    /// The interpolating spline (for task references built on it).
+    pub(crate) fn spline(&self) -> &QuinticSpline {
+        &self.spline
+    }
+
+    /// The path or `<text>` it was read from.
+    pub(crate) fn origin(&self) -> &str {
+        &self.origin
+    }
+
     /// Position column names, in joint order.
     pub fn joint_names(&self) -> &[String] {
         &self.names

@@ -17,12 +17,14 @@
 
 mod cartesian;
 mod csv;
+mod hierarchy;
 mod joint;
 mod profile;
 mod tasks;
 
 pub use cartesian::CartesianWaypoints;
 pub use csv::CsvTrajectory;
+pub use hierarchy::{Centre, Goal, Segment, TaskDefinition, TaskReference};
 pub use joint::{JointSinusoid, JointWaypoints, SetPoint, WaypointProfile};
 pub use tasks::{PlanarCircle, PlanarCircleParams, Rt1, Rt2, Rt3, Rt3Params, Rt4, Rt4Params};
 

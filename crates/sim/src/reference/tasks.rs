@@ -15,19 +15,19 @@ use tdectl_model::{forward_kinematics, frame_placement, robots, Data, Model};
 /// A rest-to-rest arc: p = c + r (cos θ e₁ + sin θ e₂), θ = θ₀ + Δθ s((t − t₀)/D) with the
 /// minimum-jerk law s (so p, ṗ, p̈ are continuous and ṗ = p̈ = 0 at both ends).
 #[derive(Clone, Copy, Debug)]
-struct Arc {
-    t0: f64,
-    duration: f64,
-    centre: Vector3<f64>,
-    e1: Vector3<f64>,
-    e2: Vector3<f64>,
-    radius: f64,
-    theta0: f64,
-    sweep: f64,
+pub(crate) struct Arc {
+    pub(crate) t0: f64,
+    pub(crate) duration: f64,
+    pub(crate) centre: Vector3<f64>,
+    pub(crate) e1: Vector3<f64>,
+    pub(crate) e2: Vector3<f64>,
+    pub(crate) radius: f64,
+    pub(crate) theta0: f64,
+    pub(crate) sweep: f64,
 }
 
 impl Arc {
-    fn eval(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    pub(crate) fn eval(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
         let (s, ds, dds) = min_jerk_in_time(t, self.t0, self.duration);
         let theta = self.theta0 + self.sweep * s;
         let (w, alpha) = (self.sweep * ds, self.sweep * dds);
