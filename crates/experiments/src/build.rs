@@ -840,7 +840,14 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
     } else {
         // The controller's gains if it tracks the tasks through (4.3), else Tables 4.1 / 4.5.
         let (kp, kd) = section.task_gains();
-        Some(task_hierarchy(&model, &template, s, &kp, &kd, true)?)
+        Some(task_hierarchy(
+            &model,
+            &template,
+            s,
+            &kp,
+            &kd,
+            crate::controllers::TaskOptions { weight: true, bounds: true },
+        )?)
     };
     Ok(Parts {
         model: true_model,

@@ -9,6 +9,7 @@ use crate::error::{ExperimentError, ExperimentResult};
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+use tdectl_control::task::TaskBound;
 use tdectl_control::{ReferenceSample, TaskKind};
 use tdectl_model::Model;
 use tdectl_sim::reference::{Centre, CsvTrajectory, Goal, Reference, Segment, TaskDefinition, TaskReference};
@@ -50,6 +51,23 @@ pub struct TaskEntry {
     /// The target as a sequence of segments (instead of `reference`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub segments: Vec<SegmentEntry>,
+    /// An inequality task: lower bounds per coordinate (omitted: none); with `upper`, in place of
+    /// a reference and gains.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lower: Option<Vec<f64>>,
+    /// An inequality task: upper bounds per coordinate (omitted: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub upper: Option<Vec<f64>>,
+    /// An inequality task: τ_b of the bounded look-ahead x + τ_b ẋ, s (default 0.1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lookahead: Option<f64>,
+}
+
+impl TaskEntry {
+    /// A bound (`lower` / `upper`) rather than a target.
+    pub fn is_inequality(&self) -> bool {
+        self.lower.is_some() || self.upper.is_some()
+    }
 }
 
 /// A joint by name or 0-based index.
@@ -396,7 +414,7 @@ fn split_pose(s: &SegmentEntry, key: &str) -> ExperimentResult<(SegmentEntry, Se
 
 fn expand(s: &Scenario, model: &Model, base: &Path) -> ExperimentResult<Vec<Expanded>> {
     let mut out = Vec::new();
-    for (i, e) in s.tasks.iter().enumerate() {
+    for (i, e) in s.tasks.iter().enumerate().filter(|(_, e)| !e.is_inequality()) {
         let key = format!("tasks[{i}]");
         if e.name.trim().is_empty() {
             return Err(bad(format!("{key}.name"), &e.name, "a task needs a name"));
@@ -517,13 +535,72 @@ pub(crate) fn file_gains(s: &Scenario) -> Option<FileGains> {
         return None;
     }
     let mut rows: Vec<(usize, TaskGains)> = Vec::new();
-    for e in &s.tasks {
+    for e in s.tasks.iter().filter(|e| !e.is_inequality()) {
         let copies = if e.kind == "pose" { 2 } else { 1 };
         let g = TaskGains { kp: e.kp, kv: e.kv, weight: e.weight };
         rows.extend(std::iter::repeat((e.level, g)).take(copies));
     }
     rows.sort_by_key(|r| r.0); // stable, as the reference's tasks
     Some(rows.into_iter().map(|r| r.1).collect())
+}
+
+/// τ_b of an inequality task's look-ahead x + τ_b ẋ when the file gives none, s: the approach
+/// to a bound slows with this time constant.
+pub const DEFAULT_LOOKAHEAD: f64 = 0.1;
+
+/// The scenario's inequality tasks (`[[tasks]]` entries with `lower` / `upper`).
+pub(crate) fn task_bounds(s: &Scenario, model: &Model) -> ExperimentResult<Vec<TaskBound>> {
+    let mut out = Vec::new();
+    for (i, e) in s.tasks.iter().enumerate().filter(|(_, e)| e.is_inequality()) {
+        let key = format!("tasks[{i}]");
+        for (k, given) in [
+            ("reference", e.reference.is_some() || !e.segments.is_empty()),
+            ("kp", e.kp.is_some()),
+            ("kv", e.kv.is_some()),
+            ("weight", e.weight.is_some()),
+        ] {
+            if given {
+                return Err(bad(
+                    format!("{key}.{k}"),
+                    &e.name,
+                    "an inequality task (lower / upper) has no target or gains",
+                ));
+            }
+        }
+        let kind = match e.kind.as_str() {
+            "position" => TaskKind::Position { frame: frame_of(e, &key, model)?, axes: axes_of(e, &key)? },
+            "joint" => TaskKind::Joint { joints: joints_of(e, &key, model)? },
+            "pointing" => TaskKind::Pointing {
+                frame: frame_of(e, &key, model)?,
+                axis: e.axis.unwrap_or([0.0, 0.0, 1.0]),
+                basis: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            },
+            other => {
+                return Err(bad(
+                    format!("{key}.kind"),
+                    other,
+                    "an inequality task bounds a position, pointing or joint task",
+                ))
+            }
+        };
+        let m = kind.dim();
+        let side = |v: &Option<Vec<f64>>, inf: f64, k: &str| -> ExperimentResult<Vec<f64>> {
+            match v {
+                None => Ok(vec![inf; m]),
+                Some(v) if v.len() == m => Ok(v.clone()),
+                Some(v) => Err(bad(format!("{key}.{k}"), v, format!("needs one value per coordinate ({m})"))),
+            }
+        };
+        out.push(TaskBound {
+            name: e.name.clone(),
+            kind,
+            level: e.level,
+            lower: side(&e.lower, f64::NEG_INFINITY, "lower")?,
+            upper: side(&e.upper, f64::INFINITY, "upper")?,
+            lookahead: e.lookahead.unwrap_or(DEFAULT_LOOKAHEAD),
+        });
+    }
+    Ok(out)
 }
 
 /// Every target inside the arm's reach (position tasks) and the joint limits (joint tasks), at every

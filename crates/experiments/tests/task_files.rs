@@ -223,3 +223,110 @@ kind = "himpc"
         }
     }
 }
+
+/// iiwa14: level 1 the TCP moved 0.1 m down with a floor 4.9 cm below its start (an inequality
+/// task of level 1), level 2 its orientation, level 3 a posture sinusoid of ±0.3 rad on joint 1
+/// with joint 1 bounded above at 0.1 rad (an inequality task of level 3).
+const BOUNDED: &str = r#"
+robot = "iiwa14"
+duration = 3.0
+initial_q = [0.0, 0.5, 0.0, -1.2, 0.0, 0.9, 0.0]
+[plant]
+friction = "none"
+initial_torque = "gravity"
+[sensors]
+quantization = 0.0
+[controller]
+kind = "himpc"
+
+[[tasks]]
+name = "floor"
+kind = "position"
+frame = "tcp"
+axes = ["z"]
+level = 1
+lower = [0.52]
+
+[[tasks]]
+name = "tcp"
+kind = "position"
+frame = "tcp"
+level = 1
+reference = { kind = "move", by = [0.0, 0.0, -0.1], duration = 1.5 }
+
+[[tasks]]
+name = "tcp_rot"
+kind = "orientation"
+frame = "tcp"
+level = 2
+
+[[tasks]]
+name = "q1max"
+kind = "joint"
+joints = [0]
+level = 3
+upper = [0.1]
+
+[[tasks]]
+name = "posture"
+kind = "joint"
+joints = [0]
+level = 3
+reference = { kind = "sinusoid", amplitude = [0.3], period = 3.0 }
+"#;
+
+#[test]
+fn inequality_tasks_hold_their_bounds_in_himpc_hiqp_and_hqp() {
+    let column_extreme = |log: &RunLog, c: &str, max: bool| {
+        let v = log.column(c).unwrap().iter().copied();
+        if max {
+            v.fold(f64::NEG_INFINITY, f64::max)
+        } else {
+            v.fold(f64::INFINITY, f64::min)
+        }
+    };
+    for kind in ["himpc", "hiqp", "hqp"] {
+        let (s, log) = run_text(BOUNDED, &[&format!("controller.kind={kind}")], &format!("bounded-{kind}"));
+        // Measured: min z 0.52055 / 0.52056 / 0.51973 m, max q1 0.09998 / 0.10001 / 0.10005 rad.
+        let (z, q1) = (column_extreme(&log, "tcp.z", false), column_extreme(&log, "q0", true));
+        assert!(z > 0.52 - 5e-4, "{kind}: TCP z down to {z}");
+        assert!(q1 < 0.1 + 5e-4, "{kind}: q1 up to {q1}");
+        if kind != "hqp" {
+            // HQP has no joint velocity limits; the MPCs end ok, the conflicts named.
+            assert_eq!(s.status, "ok", "{kind}: {:?}", s.warnings);
+        }
+    }
+    // Without the bounds the targets take the arm through both.
+    let free =
+        BOUNDED.replace("lower = [0.52]", "lower = [-10.0]").replace("upper = [0.1]", "upper = [10.0]");
+    let (_, log) = run_text(&free, &[], "unbounded");
+    assert!(column_extreme(&log, "tcp.z", false) < 0.48 && column_extreme(&log, "q0", true) > 0.29);
+}
+
+#[test]
+fn bad_inequality_tasks_are_named() {
+    let with = |extra: &str, kind: &str| {
+        BOUNDED
+            .replace("kind = \"himpc\"", &format!("kind = \"{kind}\""))
+            .replace("lower = [0.52]", &format!("lower = [0.52]\n{extra}"))
+    };
+    let cases: [(String, &[&str]); 5] = [
+        (with("", "osf"), &["tasks.floor", "osf takes no inequality tasks"]),
+        (with("lookahead = -1.0", "himpc"), &["lookahead", "-1"]),
+        (with("kp = 10.0", "himpc"), &["tasks[0].kp", "no target or gains"]),
+        (with("upper = [0.4]", "himpc"), &["lower", "[0.52, 0.4]"]),
+        (
+            BOUNDED.replace(
+                "axes = [\"z\"]\nlevel = 1\nlower = [0.52]",
+                "axes = [\"z\"]\nlevel = 1\nlower = [0.52, 0.1]",
+            ),
+            &["tasks[0].lower", "one value per coordinate (1)"],
+        ),
+    ];
+    for (text, needles) in cases.iter() {
+        let e = err_text(text);
+        for n in *needles {
+            assert!(e.contains(n), "expected `{n}` in: {e}");
+        }
+    }
+}

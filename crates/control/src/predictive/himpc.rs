@@ -59,6 +59,18 @@
 //! applied torque is clamped into the window again (`rate_clamped` when that moves it by more
 //! than 1e-9 N·m: never for a solved plan).
 //!
+//! # Inequality tasks (not in the dissertation)
+//!
+//! Bounds on task coordinates ([`crate::task::TaskBound`]: a position along axes, a pointing
+//! direction's components, joints) are constraints of their level and every level below it, on
+//! the predicted coordinates: rows of C after the joint-limit and torque-rate rows, with the task
+//! rows' prediction (above) of the look-ahead y_t = x_b,t + τ_b ẋ_b,t, t = 1 … N, inside
+//! [lower, upper]. The look-ahead is a velocity damper: a 5 ms horizon cannot brake an arm that
+//! reaches a bound at speed, while y ≤ upper limits the approach speed to (upper − x)/τ_b, so the
+//! coordinate slows with time constant τ_b and stops at the bound. Their rows change with J every
+//! step; a level whose QP is infeasible through them is softened like the joint limits (one slack
+//! per bounded coordinate).
+//!
 //! # Budget per step (not in the dissertation)
 //!
 //! [`HimpcConfig::budget`] bounds the QP iterations of a step over all levels (deterministic) and,
@@ -78,7 +90,7 @@ use crate::impc::{
     check_state_limits, parameter, soft_matrices, Budget, QpMode, SoftConstraints, StepBudget,
 };
 use crate::interface::{Controller, Measurement, QpSnapshot, ReferenceSample};
-use crate::task::{TaskState, Tasks};
+use crate::task::{BoundState, TaskState, Tasks};
 use nalgebra::{DMatrix, DVector};
 use std::ops::Range;
 use tdectl_qp::{Settings as QpSettings, Solver, Status};
@@ -185,6 +197,9 @@ struct Level {
     f_soft: DVector<f64>,
     a_eq_soft: DMatrix<f64>,
     c_soft: DMatrix<f64>,
+    /// The general rows' bounds for this level (the inequality tasks it sees active).
+    l: DVector<f64>,
+    u: DVector<f64>,
     l_soft: DVector<f64>,
     u_soft: DVector<f64>,
     lb_soft: DVector<f64>,
@@ -223,6 +238,14 @@ pub struct Himpc {
     /// Each row's task weight within its level's Qᵢ (1 for the null-damping rows).
     weight: Vec<f64>,
     task_rows: usize,
+    /// Inequality tasks (module docs, "Inequality tasks"): their coordinates, G_b = J_b M̄⁻¹,
+    /// ẋ_b of the last step, the first of their rows in C, and their bounds this step.
+    bounds: BoundState,
+    gb: DMatrix<f64>,
+    xb_prev: DVector<f64>,
+    bound_start: usize,
+    bl: DVector<f64>,
+    bu: DVector<f64>,
     /// Joint-limit rows (constant): q̇ at steps 1 … N, then q at steps 2 … N.
     c: DMatrix<f64>,
     l: DVector<f64>,
@@ -433,10 +456,13 @@ impl Level {
         let me = above * nh;
         let a_eq = DMatrix::zeros(me, nx);
         let solver = Solver::new(&h, &a_eq, c, cfg.qp).map_err(qp_error)?;
-        let ns = 2 * n;
-        // The joint-limit rows are softened, the torque-rate rows after them never.
+        let mb = cfg.tasks.bound_rows();
+        let ns = 2 * n + mb;
+        // The joint-limit rows are softened, the torque-rate rows after them never, the
+        // inequality tasks' rows (last) with a slack per bounded coordinate.
         let n_state = n_vel + n * (nh - 1);
-        let (h_soft, c_soft) = soft_matrices(&h, c, n_vel, n_state, n, cfg.soft.weight);
+        let (h_soft, c_soft) =
+            soft_with_bounds(&h, c, n_vel, n_state, n, cfg.soft.weight, n_rows - mb * nh, mb);
         let a_eq_soft = DMatrix::zeros(me, nx + ns);
         let soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
         let mut f_soft = DVector::zeros(nx + ns);
@@ -465,6 +491,8 @@ impl Level {
             f_soft,
             a_eq_soft,
             c_soft,
+            l: DVector::from_element(n_rows, f64::NEG_INFINITY),
+            u: DVector::from_element(n_rows, f64::INFINITY),
             l_soft: DVector::from_element(2 * n_rows, f64::NEG_INFINITY),
             u_soft: DVector::from_element(2 * n_rows, f64::INFINITY),
             lb_soft,
@@ -494,10 +522,15 @@ impl Himpc {
         let c = joint_limit_rows(&g_bar, nh, dt);
         let n_state = c.nrows();
         let c = if rate.is_on() { with_rate_rows(c, n, nh) } else { c };
+        let bound_start = c.nrows();
+        let mb = cfg.tasks.bound_rows();
+        let c = c.insert_rows(bound_start, mb * nh, 0.0);
         let n_rows = c.nrows();
         let (mut l, mut u) = (DVector::zeros(n_rows), DVector::zeros(n_rows));
+        l.rows_mut(bound_start, mb * nh).fill(f64::NEG_INFINITY);
+        u.rows_mut(bound_start, mb * nh).fill(f64::INFINITY);
         if let Some(r) = &cfg.torque_rate {
-            for row in n_state..n_rows {
+            for row in n_state..bound_start {
                 let a = (row - n_state) % n;
                 (l[row], u[row]) = (-r[a] * dt, r[a] * dt);
             }
@@ -519,6 +552,12 @@ impl Himpc {
             kv,
             weight,
             task_rows,
+            bounds: cfg.tasks.bound_state(),
+            gb: DMatrix::zeros(mb, n),
+            xb_prev: DVector::zeros(mb),
+            bound_start,
+            bl: DVector::zeros(mb * nh),
+            bu: DVector::zeros(mb * nh),
             name: cfg.name,
             n,
             horizon: nh,
@@ -734,7 +773,66 @@ impl Himpc {
                 }
             }
         }
+        // The general rows' bounds: the inequality tasks of this level and the ones above.
+        lv.l.copy_from(&self.l);
+        lv.u.copy_from(&self.u);
+        let mb = self.gb.nrows();
+        for row in 0..mb * self.horizon {
+            if self.tasks.bound_level(row % mb) <= l + 1 {
+                lv.l[self.bound_start + row] = self.bl[row];
+                lv.u[self.bound_start + row] = self.bu[row];
+            }
+        }
+        if mb > 0 {
+            let n_rows = self.c.nrows();
+            lv.c_soft.view_mut((0, 0), (n_rows, n * nh)).copy_from(&self.c);
+            lv.c_soft.view_mut((n_rows, 0), (n_rows, n * nh)).copy_from(&self.c);
+        }
         lv.solver.update(&lv.h, &lv.a_eq, &self.c).map_err(qp_error)?;
+        Ok(())
+    }
+
+    /// The inequality tasks' rows of C and their bounds this step: the look-ahead
+    /// y_t = x_b,t + τ_b ẋ_b,t for t = 1 … N inside [lower, upper], with the task rows' prediction
+    /// (module docs) ẋ_b,t = ẋ_b + T_s Σ_{s<t} (α + G_b U_s) and
+    /// x_b,t = x_b + t·T_s·ẋ_b + T_s² Σ_{s≤t−2} (t−1−s)(α + G_b U_s), α = ẍ_b − G_b τ₀.
+    fn bound_rows(&mut self, meas: &Measurement) -> ControlResult<()> {
+        let mb = self.gb.nrows();
+        if mb == 0 {
+            return Ok(());
+        }
+        let (n, nh, dt) = (self.n, self.horizon, self.dt);
+        self.tasks.evaluate_bounds(meas.q.as_slice(), meas.v.as_slice(), &mut self.bounds)?;
+        let (lower, upper) = self.tasks.bound_limits();
+        let lookahead = self.tasks.bound_lookahead();
+        for k in 0..mb {
+            for a in 0..n {
+                self.gb[(k, a)] = self.bounds.jacobian[(k, a)] * self.g_bar[a];
+            }
+            let xdd0 = if self.have_prev {
+                (self.bounds.velocity[k] - self.xb_prev[k]) / dt
+            } else {
+                (0..n).map(|a| self.bounds.jacobian[(k, a)] * meas.a[a]).sum::<f64>()
+                    + self.bounds.jdot_qdot[k]
+            };
+            let alpha = xdd0 - (0..n).map(|a| self.gb[(k, a)] * meas.tau_prev[a]).sum::<f64>();
+            let (x, xd, tau_b) = (self.bounds.value[k], self.bounds.velocity[k], lookahead[k]);
+            for t in 1..=nh {
+                let row = (t - 1) * mb + k;
+                let tf = t as f64;
+                let position = x + dt * tf * xd + dt * dt * alpha * (t * (t - 1)) as f64 / 2.0;
+                let fixed = position + tau_b * (xd + dt * tf * alpha);
+                self.bl[row] = lower[k] - fixed;
+                self.bu[row] = upper[k] - fixed;
+                for s in 0..nh {
+                    let w_pos = if s + 2 <= t { dt * dt * (t - 1 - s) as f64 } else { 0.0 };
+                    let w_vel = if s < t { tau_b * dt } else { 0.0 };
+                    for a in 0..n {
+                        self.c[(self.bound_start + row, s * n + a)] = (w_pos + w_vel) * self.gb[(k, a)];
+                    }
+                }
+            }
+        }
         Ok(())
     }
 
@@ -745,7 +843,7 @@ impl Himpc {
         let lv = &mut self.levels[l];
         lv.attempted = true;
         budget.limit(&mut lv.solver);
-        let status = lv.solver.solve_with_bounds(&lv.f, &lv.b_eq, &self.l, &self.u, &self.lb, &self.ub);
+        let status = lv.solver.solve_with_bounds(&lv.f, &lv.b_eq, &lv.l, &lv.u, &self.lb, &self.ub);
         lv.status = status;
         lv.soft_status = None;
         lv.iterations = lv.solver.iterations();
@@ -769,9 +867,9 @@ impl Himpc {
                 lv.soft_solver.update(&lv.h_soft, &lv.a_eq_soft, &lv.c_soft).map_err(qp_error)?;
                 lv.f_soft.rows_mut(0, nx).copy_from(&lv.f);
                 lv.f_soft.rows_mut(nx, ns).fill(self.soft_penalty);
-                let rows = self.l.len();
-                lv.u_soft.rows_mut(0, rows).copy_from(&self.u);
-                lv.l_soft.rows_mut(rows, rows).copy_from(&self.l);
+                let rows = lv.l.len();
+                lv.u_soft.rows_mut(0, rows).copy_from(&lv.u);
+                lv.l_soft.rows_mut(rows, rows).copy_from(&lv.l);
                 lv.lb_soft.rows_mut(0, nx).copy_from(&self.lb);
                 lv.ub_soft.rows_mut(0, nx).copy_from(&self.ub);
                 budget.limit(&mut lv.soft_solver);
@@ -802,6 +900,38 @@ impl Himpc {
         };
         Ok(())
     }
+}
+
+/// The softened H and C ([`soft_matrices`]) with one more slack per bounded coordinate of the
+/// inequality tasks (`mb` of them), whose rows start at `bound_start`, time-major.
+#[allow(clippy::too_many_arguments)]
+fn soft_with_bounds(
+    h: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    n_vel: usize,
+    n_state: usize,
+    n: usize,
+    weight: f64,
+    bound_start: usize,
+    mb: usize,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (h_soft, c_soft) = soft_matrices(h, c, n_vel, n_state, n, weight);
+    if mb == 0 {
+        return (h_soft, c_soft);
+    }
+    let (nx, n_rows) = (h.nrows(), c.nrows());
+    let col0 = nx + 2 * n;
+    let mut h_soft = h_soft.insert_columns(col0, mb, 0.0).insert_rows(col0, mb, 0.0);
+    let mut c_soft = c_soft.insert_columns(col0, mb, 0.0);
+    for k in 0..mb {
+        h_soft[(col0 + k, col0 + k)] = weight;
+    }
+    for row in bound_start..n_rows {
+        let k = (row - bound_start) % mb;
+        c_soft[(row, col0 + k)] = -1.0;
+        c_soft[(n_rows + row, col0 + k)] = 1.0;
+    }
+    (h_soft, c_soft)
 }
 
 /// H += 2R DᵀD ⊗ I_n (Σ_j ‖U_j − U_{j−1}‖², U_{−1} = τ₀ in f).
@@ -905,6 +1035,7 @@ impl Controller for Himpc {
                 }
             }
         }
+        self.bound_rows(meas)?;
         if self.rate.is_on() {
             // The first move's bounds: the torque limits ∩ the last command ± τ̇_max·T_s.
             for a in 0..n {
@@ -974,6 +1105,7 @@ impl Controller for Himpc {
         let moved = self.rate.limit(&mut self.tau, &self.limit, &meas.tau_prev);
         self.rate_clamped = moved > 1e-9;
         self.xd_prev.rows_mut(0, rows).copy_from(&self.state.velocity);
+        self.xb_prev.copy_from(&self.bounds.velocity);
         self.v_prev.copy_from_slice(meas.v.as_slice());
         self.have_prev = true;
         Ok(&self.tau)
@@ -1022,8 +1154,8 @@ impl Controller for Himpc {
                 a_eq: &lv.a_eq,
                 b_eq: &lv.b_eq,
                 c: &self.c,
-                l: &self.l,
-                u: &self.u,
+                l: &lv.l,
+                u: &lv.u,
                 lb: &self.lb,
                 ub: &self.ub,
                 x: lv.solver.x(),

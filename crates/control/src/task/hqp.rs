@@ -36,6 +36,13 @@
 //! when λ_min(Jᵢ M̂⁻¹ Jᵢᵀ) < `singular_tolerance` · λ_max(Jᵢ M̂⁻¹ Jᵢᵀ), or λ_max = 0 (a zero
 //! Jacobian); then `step` returns [`ControlError::Singular`] naming Λᵢ. Default 10⁻⁴.
 //!
+//! **Inequality tasks** (not in the dissertation; [`crate::task::TaskBound`]): bounds on task
+//! coordinates x_b, a constraint of their level and the levels below, as rows of every QP from
+//! that level on: the look-ahead y = x_b + (T_s + τ_b) ẋ_b + τ_b T_s ẍ_b of the nominal model's
+//! next step (ẍ_b = J_b M̂⁻¹(τ − ĥ) + J̇_b q̇) within [lower, upper], a velocity damper that slows
+//! an approach with time constant τ_b. HQP has no softening: a bound the torque limits cannot meet
+//! (the arm already beyond it and moving out) makes its level fall back as above.
+//!
 //! Diagnostics: `conditioning_L{i}` (λ_min/λ_max of Jᵢ M̂⁻¹ Jᵢᵀ), `qp_iterations` (sum over the
 //! levels), `fallbacks` (cumulative).
 
@@ -49,7 +56,7 @@ use crate::osf::{
     check_common, cholesky_in_place, cholesky_solve, spd_inverse, subscript, sym_eig_extremes,
     task_accelerations, DEFAULT_SINGULAR_TOLERANCE,
 };
-use crate::task::{TaskState, Tasks};
+use crate::task::{BoundState, TaskState, Tasks};
 use nalgebra::{DMatrix, DVector};
 use std::ops::Range;
 use tdectl_model::{crba, nonlinear_effects, Data, Model};
@@ -68,6 +75,8 @@ pub struct HqpConfig {
     pub regularization: f64,
     /// QP solver settings.
     pub qp: Settings,
+    /// T_s, s: the step of the inequality tasks' one-step prediction (1 ms).
+    pub sample_time: f64,
 }
 
 impl HqpConfig {
@@ -78,6 +87,7 @@ impl HqpConfig {
             torque_limit,
             singular_tolerance: DEFAULT_SINGULAR_TOLERANCE,
             regularization: 1e-6,
+            sample_time: 1e-3,
             qp: Settings::default(),
         }
     }
@@ -101,8 +111,11 @@ struct Level {
     f: DVector<f64>,
     a_eq: DMatrix<f64>,
     b_eq: DVector<f64>,
+    /// The inequality tasks' rows J_b M̂⁻¹ (every level has them; the bounds of those that do not
+    /// constrain it are ±∞).
     c: DMatrix<f64>,
-    none: DVector<f64>,
+    l: DVector<f64>,
+    u: DVector<f64>,
     x: DVector<f64>,
     status: Status,
     iterations: usize,
@@ -211,13 +224,48 @@ impl Level {
         }
     }
 
+    /// The inequality tasks' rows for level `l` (0-based): the look-ahead of the nominal model's
+    /// next step, y = x_b + (T_s + τ_b) ẋ_b + τ_b T_s ẍ_b with ẍ_b = J_b M̂⁻¹(τ − ĥ) + J̇_b q̇, inside
+    /// [lower, upper] for the bounds of this level and above (rows divided by τ_b T_s); ±∞ for the
+    /// others.
+    fn bound_rows(
+        &mut self,
+        l: usize,
+        tasks: &Tasks,
+        b: &BoundState,
+        m_inv: &DMatrix<f64>,
+        h_hat: &DVector<f64>,
+        dt: f64,
+    ) {
+        let n = m_inv.nrows();
+        let (lower, upper) = tasks.bound_limits();
+        let lookahead = tasks.bound_lookahead();
+        for k in 0..self.c.nrows() {
+            let mut drift = b.jdot_qdot[k];
+            for a in 0..n {
+                let jm: f64 = (0..n).map(|j| b.jacobian[(k, j)] * m_inv[(j, a)]).sum();
+                self.c[(k, a)] = jm;
+                drift -= jm * h_hat[a];
+            }
+            if tasks.bound_level(k) > l + 1 {
+                (self.l[k], self.u[k]) = (f64::NEG_INFINITY, f64::INFINITY);
+                continue;
+            }
+            let tau_b = lookahead[k];
+            let scale = tau_b * dt;
+            let fixed = b.value[k] + (dt + tau_b) * b.velocity[k] + scale * drift;
+            self.l[k] = (lower[k] - fixed) / scale;
+            self.u[k] = (upper[k] - fixed) / scale;
+        }
+    }
+
     /// Refactor the solver with this period's H and equalities and solve with the torque bounds;
     /// the status, iterations and x are kept.
     fn solve(&mut self, lb: &DVector<f64>, ub: &DVector<f64>) {
         let ok = self.solver.update_hessian(&self.h).is_ok()
             && self.solver.update_constraints(&self.a_eq, &self.c).is_ok();
         self.status = if ok {
-            self.solver.solve_with_bounds(&self.f, &self.b_eq, &self.none, &self.none, lb, ub)
+            self.solver.solve_with_bounds(&self.f, &self.b_eq, &self.l, &self.u, lb, ub)
         } else {
             Status::InvalidInput(tdectl_qp::InputError::NotPositiveDefinite { row: 0 })
         };
@@ -256,6 +304,9 @@ pub struct Hqp {
     fallbacks: usize,
     /// Levels solved in the last step (for `visit_qps`).
     solved_levels: usize,
+    /// The inequality tasks' coordinates, and T_s.
+    bounds: BoundState,
+    dt: f64,
 }
 
 impl Hqp {
@@ -276,7 +327,7 @@ impl Hqp {
             let me = rows.start;
             let h = DMatrix::identity(n, n);
             let a_eq = DMatrix::zeros(me, n);
-            let cm = DMatrix::zeros(0, n);
+            let cm = DMatrix::zeros(c.tasks.bound_rows(), n);
             let solver = Solver::new(&h, &a_eq, &cm, c.qp).map_err(qp_err)?;
             let s = subscript(l + 1);
             levels.push(Level {
@@ -292,8 +343,9 @@ impl Hqp {
                 f: DVector::zeros(n),
                 a_eq,
                 b_eq: DVector::zeros(me),
+                l: DVector::from_element(cm.nrows(), f64::NEG_INFINITY),
+                u: DVector::from_element(cm.nrows(), f64::INFINITY),
                 c: cm,
-                none: DVector::zeros(0),
                 x: DVector::zeros(n),
                 status: Status::Solved,
                 iterations: 0,
@@ -302,7 +354,10 @@ impl Hqp {
         let lim = DVector::from_column_slice(&c.torque_limit);
         let viscous = model.joints().iter().map(|j| j.damping).collect();
         let r = c.tasks.levels();
+        check_scalar("sample_time", c.sample_time)?;
         Ok(Self {
+            bounds: c.tasks.bound_state(),
+            dt: c.sample_time,
             data: Data::new(&model),
             model,
             state: c.tasks.state(),
@@ -375,6 +430,7 @@ impl Hqp {
         let n = self.tau.len();
         for l in 0..self.levels.len() {
             let lv = &mut self.levels[l];
+            lv.bound_rows(l, &self.tasks, &self.bounds, &self.m_inv, &self.h_hat, self.dt);
             lv.force_map(&self.jm, &mut self.col);
             lv.force_offset(&self.state.jdot_qdot, &self.xdd_ref, &self.h_hat);
             lv.cost(self.eps, &self.h_hat);
@@ -443,6 +499,7 @@ impl Controller for Hqp {
         self.tasks.evaluate(q, v, reference, &mut self.state)?;
         task_accelerations(&self.tasks, &self.state, &mut self.xdd_ref);
         self.nominal_dynamics(meas)?;
+        self.tasks.evaluate_bounds(q, v, &mut self.bounds)?;
         self.task_inverse_inertia();
         self.conditioning.fill(f64::NAN);
         self.qp_iterations = 0;
@@ -485,8 +542,8 @@ impl Controller for Hqp {
                 a_eq: &lv.a_eq,
                 b_eq: &lv.b_eq,
                 c: &lv.c,
-                l: &lv.none,
-                u: &lv.none,
+                l: &lv.l,
+                u: &lv.u,
                 lb: &self.lb,
                 ub: &self.ub,
                 x: &lv.x,

@@ -25,4 +25,4 @@ mod model;
 pub mod osf;
 pub mod tdeosf;
 
-pub use model::{TaskSpec, TaskState, Tasks};
+pub use model::{BoundState, TaskBound, TaskSpec, TaskState, Tasks};

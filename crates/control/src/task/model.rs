@@ -41,11 +41,59 @@ struct Task {
     rows: Range<usize>,
 }
 
+/// An inequality task as configured: lower ≤ x(q) ≤ upper on the coordinates of a position,
+/// pointing or joint task, a constraint of its level and every level below it (the levels above
+/// do not see it). The controllers bound the look-ahead coordinate x + τ_b ẋ of their
+/// prediction, a velocity damper: an approach towards a bound slows as exp(−t/τ_b) and stops at
+/// it, instead of arriving at full speed where a short horizon can no longer brake.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskBound {
+    /// Name for logs and messages.
+    pub name: String,
+    /// The coordinates bounded (position, pointing or joint; not orientation, whose rotation
+    /// vector is no coordinate to bound).
+    pub kind: TaskKind,
+    /// The highest level it constrains, 1 … r.
+    pub level: usize,
+    /// Lower bound per coordinate (−∞ for none).
+    pub lower: Vec<f64>,
+    /// Upper bound per coordinate (+∞ for none).
+    pub upper: Vec<f64>,
+    /// τ_b of the look-ahead x + τ_b ẋ, s (> 0).
+    pub lookahead: f64,
+}
+
+#[derive(Clone, Debug)]
+struct Bound {
+    kind: Resolved,
+    level: usize,
+    rows: Range<usize>,
+}
+
+/// The bounded coordinates at one instant, stacked over every bound (preallocated by
+/// [`Tasks::bound_state`]).
+#[derive(Clone, Debug)]
+pub struct BoundState {
+    /// J of the bounded coordinates (rows × n).
+    pub jacobian: DMatrix<f64>,
+    /// J̇q̇.
+    pub jdot_qdot: DVector<f64>,
+    /// x(q).
+    pub value: DVector<f64>,
+    /// ẋ = J q̇.
+    pub velocity: DVector<f64>,
+    data: Data,
+}
+
 /// A checked task hierarchy on one robot model (immutable).
 #[derive(Clone, Debug)]
 pub struct Tasks {
     model: Model,
     tasks: Vec<Task>,
+    bounds: Vec<Bound>,
+    lower: DVector<f64>,
+    upper: DVector<f64>,
+    lookahead: DVector<f64>,
     /// Row range of each level in the stacked task vector.
     levels: Vec<Range<usize>>,
     stiffness: DVector<f64>,
@@ -166,6 +214,70 @@ fn resolve(model: &Model, i: usize, s: &TaskSpec) -> ControlResult<(Resolved, us
     Ok((kind, m))
 }
 
+/// J rows, coordinates x and J̇q̇ of a position, pointing or joint task from row `r0` (an
+/// orientation's error needs its target: [`Tasks::evaluate`] computes it).
+#[allow(clippy::too_many_arguments)]
+fn coordinate_rows(
+    model: &Model,
+    kind: &Resolved,
+    q: &[f64],
+    v: &[f64],
+    r0: usize,
+    data: &mut Data,
+    jacobian: &mut DMatrix<f64>,
+    value: &mut DVector<f64>,
+    jdot_qdot: &mut DVector<f64>,
+) -> ControlResult<()> {
+    match kind {
+        Resolved::Position { frame, axes } => {
+            let jac = frame_jacobian(model, data, q, *frame)?;
+            for (c, &a) in axes.iter().enumerate() {
+                jacobian.row_mut(r0 + c).copy_from(&jac.row(a));
+            }
+            let p = frame_placement(model, data, *frame)?.translation;
+            let acc = frame_jdot_qdot(model, data, q, v, *frame)?;
+            for (c, &a) in axes.iter().enumerate() {
+                value[r0 + c] = p[a];
+                jdot_qdot[r0 + c] = acc[a];
+            }
+        }
+        Resolved::Pointing { frame, axis, basis } => {
+            tdectl_model::forward_kinematics(model, data, q)?;
+            let a = frame_placement(model, data, *frame)?.rotation * axis;
+            let acc = frame_jdot_qdot(model, data, q, v, *frame)?;
+            let alpha = Vec3::new(acc[3], acc[4], acc[5]);
+            let jac = frame_jacobian(model, data, q, *frame)?;
+            let mut omega = Vec3::zeros();
+            for (col, &vc) in v.iter().enumerate() {
+                omega += Vec3::new(jac[(3, col)], jac[(4, col)], jac[(5, col)]) * vc;
+            }
+            // d(b·a)/dt = b·(ω × a) = (a × b)·ω; the drift adds b·(ω × (ω × a)).
+            for (c, b) in basis.iter().enumerate() {
+                let axb = a.cross(b);
+                let mut row = jacobian.row_mut(r0 + c);
+                for col in 0..row.len() {
+                    row[col] = axb.x * jac[(3, col)] + axb.y * jac[(4, col)] + axb.z * jac[(5, col)];
+                }
+                value[r0 + c] = b.dot(&a);
+                jdot_qdot[r0 + c] = axb.dot(&alpha) + b.dot(&omega.cross(&omega.cross(&a)));
+            }
+        }
+        Resolved::Joint { joints } => {
+            for (c, &j) in joints.iter().enumerate() {
+                let mut row = jacobian.row_mut(r0 + c);
+                row.fill(0.0);
+                row[j] = 1.0;
+                value[r0 + c] = q[j];
+                jdot_qdot[r0 + c] = 0.0;
+            }
+        }
+        Resolved::Orientation { .. } => {
+            return Err(bad("kind".into(), "orientation".into(), "has no coordinates of its own"))
+        }
+    }
+    Ok(())
+}
+
 impl Tasks {
     /// Check and resolve `specs` on `model`: frames and joints exist, axes are 0–2 without
     /// repeats, gains are positive and finite, levels run 1 … r with a task on every level, a task
@@ -208,7 +320,130 @@ impl Tasks {
             stiffness: DVector::from_vec(stiffness),
             damping: DVector::from_vec(damping),
             weight: DVector::from_vec(weight),
+            bounds: Vec::new(),
+            lower: DVector::zeros(0),
+            upper: DVector::zeros(0),
+            lookahead: DVector::zeros(0),
         })
+    }
+
+    /// The hierarchy with inequality tasks added: each bound's kind resolved as a task's (not an
+    /// orientation), its level in 1 … r, one lower and upper value per coordinate with
+    /// lower ≤ upper (±∞ allowed, NaN not) and at least one side finite.
+    pub fn with_bounds(mut self, bounds: &[TaskBound]) -> ControlResult<Self> {
+        let r = self.levels();
+        let (mut lower, mut upper, mut lookahead) = (Vec::new(), Vec::new(), Vec::new());
+        let mut row = 0;
+        for (i, b) in bounds.iter().enumerate() {
+            let f = |k: &str| format!("bounds[{i}].{k}");
+            if matches!(b.kind, TaskKind::Orientation { .. }) {
+                return Err(bad(
+                    f("kind"),
+                    format!("{:?}", b.kind),
+                    "an orientation has no coordinates to bound",
+                ));
+            }
+            if b.level == 0 || b.level > r {
+                return Err(bad(
+                    f("level"),
+                    b.level.to_string(),
+                    &format!("must be a level of the hierarchy, 1 … {r}"),
+                ));
+            }
+            let spec = TaskSpec {
+                name: b.name.clone(),
+                kind: b.kind.clone(),
+                level: b.level,
+                stiffness: 1.0,
+                damping: 1.0,
+                weight: 1.0,
+            };
+            let (kind, m) = resolve(&self.model, i, &spec)?;
+            for (k, v) in [("lower", &b.lower), ("upper", &b.upper)] {
+                if v.len() != m {
+                    return Err(bad(
+                        f(k),
+                        format!("{v:?}"),
+                        &format!("needs one value per coordinate ({m})"),
+                    ));
+                }
+            }
+            for c in 0..m {
+                let (lo, hi) = (b.lower[c], b.upper[c]);
+                if lo.is_nan() || hi.is_nan() || lo > hi || (lo.is_infinite() && hi.is_infinite()) {
+                    return Err(bad(
+                        f("lower"),
+                        format!("[{lo}, {hi}]"),
+                        "needs lower ≤ upper, no NaN, and at least one finite side",
+                    ));
+                }
+            }
+            if !(b.lookahead.is_finite() && b.lookahead > 0.0) {
+                return Err(bad(f("lookahead"), b.lookahead.to_string(), "must be finite and > 0 (s)"));
+            }
+            lower.extend_from_slice(&b.lower);
+            upper.extend_from_slice(&b.upper);
+            lookahead.extend(std::iter::repeat(b.lookahead).take(m));
+            self.bounds.push(Bound { kind, level: b.level, rows: row..row + m });
+            row += m;
+        }
+        self.lower = DVector::from_vec(lower);
+        self.upper = DVector::from_vec(upper);
+        self.lookahead = DVector::from_vec(lookahead);
+        Ok(self)
+    }
+
+    /// Rows of all bounds.
+    pub fn bound_rows(&self) -> usize {
+        self.lower.len()
+    }
+
+    /// Lower and upper bound per bound row.
+    pub fn bound_limits(&self) -> (&DVector<f64>, &DVector<f64>) {
+        (&self.lower, &self.upper)
+    }
+
+    /// τ_b per bound row, s.
+    pub fn bound_lookahead(&self) -> &DVector<f64> {
+        &self.lookahead
+    }
+
+    /// The highest level (1-based) each bound row constrains.
+    pub fn bound_level(&self, row: usize) -> usize {
+        self.bounds.iter().find(|b| b.rows.contains(&row)).map_or(usize::MAX, |b| b.level)
+    }
+
+    /// A state buffer for [`Tasks::evaluate_bounds`].
+    pub fn bound_state(&self) -> BoundState {
+        let (m, n) = (self.bound_rows(), self.model.nv());
+        BoundState {
+            jacobian: DMatrix::zeros(m, n),
+            jdot_qdot: DVector::zeros(m),
+            value: DVector::zeros(m),
+            velocity: DVector::zeros(m),
+            data: Data::new(&self.model),
+        }
+    }
+
+    /// J, J̇q̇, x and ẋ of the bounded coordinates at (q, q̇), into `out` (no allocation).
+    pub fn evaluate_bounds(&self, q: &[f64], v: &[f64], out: &mut BoundState) -> ControlResult<()> {
+        for b in &self.bounds {
+            coordinate_rows(
+                &self.model,
+                &b.kind,
+                q,
+                v,
+                b.rows.start,
+                &mut out.data,
+                &mut out.jacobian,
+                &mut out.value,
+                &mut out.jdot_qdot,
+            )?;
+        }
+        for r in 0..self.bound_rows() {
+            out.velocity[r] = out.jacobian.row(r).iter().zip(v).map(|(a, b)| a * b).sum();
+        }
+        Ok(())
     }
 
     /// The tasks of a reference sample (its order, kinds and levels) with one K_P and K_V per
@@ -364,18 +599,6 @@ impl Tasks {
         for (t, target) in self.tasks.iter().zip(targets) {
             let r0 = t.rows.start;
             match &t.kind {
-                Resolved::Position { frame, axes } => {
-                    let jac = frame_jacobian(model, &mut out.data, q, *frame)?;
-                    for (c, &a) in axes.iter().enumerate() {
-                        out.jacobian.row_mut(r0 + c).copy_from(&jac.row(a));
-                    }
-                    let p = frame_placement(model, &out.data, *frame)?.translation;
-                    let acc = frame_jdot_qdot(model, &mut out.data, q, v, *frame)?;
-                    for (c, &a) in axes.iter().enumerate() {
-                        out.error[r0 + c] = p[a] - target.x[c];
-                        out.jdot_qdot[r0 + c] = acc[a];
-                    }
-                }
                 Resolved::Orientation { frame } => {
                     let jac = frame_jacobian(model, &mut out.data, q, *frame)?;
                     for c in 0..3 {
@@ -390,34 +613,20 @@ impl Tasks {
                         out.jdot_qdot[r0 + c] = acc[3 + c];
                     }
                 }
-                Resolved::Pointing { frame, axis, basis } => {
-                    tdectl_model::forward_kinematics(model, &mut out.data, q)?;
-                    let a = frame_placement(model, &out.data, *frame)?.rotation * axis;
-                    let acc = frame_jdot_qdot(model, &mut out.data, q, v, *frame)?;
-                    let alpha = Vec3::new(acc[3], acc[4], acc[5]);
-                    let jac = frame_jacobian(model, &mut out.data, q, *frame)?;
-                    let mut omega = Vec3::zeros();
-                    for (col, &vc) in v.iter().enumerate() {
-                        omega += Vec3::new(jac[(3, col)], jac[(4, col)], jac[(5, col)]) * vc;
-                    }
-                    // d(b·a)/dt = b·(ω × a) = (a × b)·ω; the drift adds b·(ω × (ω × a)).
-                    for (c, b) in basis.iter().enumerate() {
-                        let axb = a.cross(b);
-                        let mut row = out.jacobian.row_mut(r0 + c);
-                        for col in 0..row.len() {
-                            row[col] = axb.x * jac[(3, col)] + axb.y * jac[(4, col)] + axb.z * jac[(5, col)];
-                        }
-                        out.error[r0 + c] = b.dot(&a) - target.x[c];
-                        out.jdot_qdot[r0 + c] = axb.dot(&alpha) + b.dot(&omega.cross(&omega.cross(&a)));
-                    }
-                }
-                Resolved::Joint { joints } => {
-                    for (c, &j) in joints.iter().enumerate() {
-                        let mut row = out.jacobian.row_mut(r0 + c);
-                        row.fill(0.0);
-                        row[j] = 1.0;
-                        out.error[r0 + c] = q[j] - target.x[c];
-                        out.jdot_qdot[r0 + c] = 0.0;
+                kind => {
+                    coordinate_rows(
+                        model,
+                        kind,
+                        q,
+                        v,
+                        r0,
+                        &mut out.data,
+                        &mut out.jacobian,
+                        &mut out.error,
+                        &mut out.jdot_qdot,
+                    )?;
+                    for c in 0..t.rows.len() {
+                        out.error[r0 + c] -= target.x[c];
                     }
                 }
             }

@@ -368,7 +368,8 @@ pub(crate) fn m_bar_ch4(spec: &Option<ScalarOrVec>, s: &Scenario, n: usize) -> E
 }
 
 /// The reference's tasks with K_P, K_V per task: from the scenario's `[[tasks]]` when it has them
-/// (each task's `kp`, `kv`, and `weight` for a controller with a cost per level, `takes_weight`),
+/// (each task's `kp`, `kv`, its `weight` and the inequality tasks for a controller that `reads`
+/// them),
 /// else `controller.stiffness` / `controller.damping`; by default Tables 4.1 / 4.5: 200 / 10 for
 /// the first task, 50 / 5 for the others.
 pub(crate) fn task_hierarchy(
@@ -377,7 +378,42 @@ pub(crate) fn task_hierarchy(
     scenario: &Scenario,
     stiffness: &Option<ScalarOrVec>,
     damping: &Option<ScalarOrVec>,
-    takes_weight: bool,
+    reads: TaskOptions,
+) -> ExperimentResult<Tasks> {
+    let tasks = task_gains_and_weights(model, template, scenario, stiffness, damping, reads)?;
+    let bounds = crate::tasks::task_bounds(scenario, model)?;
+    if bounds.is_empty() {
+        return Ok(tasks);
+    }
+    if !reads.bounds {
+        return Err(ExperimentError::Scenario {
+            key: format!("tasks.{}", bounds[0].name),
+            value: "(lower / upper)".into(),
+            reason: format!(
+                "{} takes no inequality tasks: himpc, hiqp and hqp do",
+                scenario.controller.kind()
+            ),
+        });
+    }
+    Ok(tasks.with_bounds(&bounds)?)
+}
+
+/// What a task-space controller reads of `[[tasks]]` beyond the targets and gains.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TaskOptions {
+    /// Each task's `weight` (a cost per level).
+    pub(crate) weight: bool,
+    /// Inequality tasks.
+    pub(crate) bounds: bool,
+}
+
+fn task_gains_and_weights(
+    model: &Model,
+    template: &ReferenceSample,
+    scenario: &Scenario,
+    stiffness: &Option<ScalarOrVec>,
+    damping: &Option<ScalarOrVec>,
+    reads: TaskOptions,
 ) -> ExperimentResult<Tasks> {
     let k = template.tasks.len();
     if k == 0 {
@@ -420,7 +456,7 @@ pub(crate) fn task_hierarchy(
     if !file.iter().any(|g| g.weight.is_some()) {
         return Ok(tasks);
     }
-    if !takes_weight {
+    if !reads.weight {
         return Err(ExperimentError::Scenario {
             key: "tasks.weight".into(),
             value: format!("{:?}", file.iter().map(|g| g.weight).collect::<Vec<_>>()),

@@ -166,7 +166,14 @@ impl HimpcSpec {
     /// HIMPC, or HIQP (N = 1) when `hiqp`.
     fn build_as(&self, c: &BuildContext, hiqp: bool) -> ExperimentResult<Box<dyn Controller>> {
         let s = c.scenario;
-        let tasks = task_hierarchy(c.model, c.template, c.scenario, &self.stiffness, &self.damping, true)?;
+        let tasks = task_hierarchy(
+            c.model,
+            c.template,
+            c.scenario,
+            &self.stiffness,
+            &self.damping,
+            super::TaskOptions { weight: true, bounds: true },
+        )?;
         let r = tasks.levels();
         let m_bar = c.m_bar_ch4(&self.m_bar)?;
         let (pos, vel) = (c.limits.0.clone(), c.limits.1.clone());

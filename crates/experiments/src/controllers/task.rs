@@ -58,8 +58,9 @@ impl TaskBaselineSpec {
         }
     }
 
-    fn tasks(&self, c: &BuildContext) -> ExperimentResult<Tasks> {
-        task_hierarchy(c.model, c.template, c.scenario, &self.stiffness, &self.damping, false)
+    fn tasks(&self, c: &BuildContext, bounds: bool) -> ExperimentResult<Tasks> {
+        let reads = super::TaskOptions { weight: false, bounds };
+        task_hierarchy(c.model, c.template, c.scenario, &self.stiffness, &self.damping, reads)
     }
 
     fn gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
@@ -76,7 +77,7 @@ impl ControllerSection for OsfKind {
     fn build_law(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
         let spec = &self.0;
         spec.no_tde_inertia("osf")?;
-        let d = OsfConfig::new(spec.tasks(c)?, c.torque_limit());
+        let d = OsfConfig::new(spec.tasks(c, false)?, c.torque_limit());
         let cfg = OsfConfig {
             singular_tolerance: spec.singular_tolerance.unwrap_or(d.singular_tolerance),
             null_damping: spec.null_damping.unwrap_or(d.null_damping),
@@ -98,7 +99,7 @@ pub struct TdeosfKind(pub TaskBaselineSpec);
 impl ControllerSection for TdeosfKind {
     fn build_law(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
         let spec = &self.0;
-        let tasks = spec.tasks(c)?;
+        let tasks = spec.tasks(c, false)?;
         let d = TdeosfConfig::new(tasks, c.m_bar_ch4(&spec.m_bar)?, c.torque_limit());
         let cfg = TdeosfConfig {
             singular_tolerance: spec.singular_tolerance.unwrap_or(d.singular_tolerance),
@@ -130,8 +131,9 @@ impl ControllerSection for HqpKind {
     fn build_law(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
         let spec = &self.0;
         spec.no_tde_inertia("hqp")?;
-        let d = HqpConfig::new(spec.tasks(c)?, c.torque_limit());
+        let d = HqpConfig::new(spec.tasks(c, true)?, c.torque_limit());
         let cfg = HqpConfig {
+            sample_time: c.scenario.sample_time,
             singular_tolerance: spec.singular_tolerance.unwrap_or(d.singular_tolerance),
             regularization: spec.regularization.unwrap_or(d.regularization),
             ..d
