@@ -702,6 +702,8 @@ pub(crate) struct Parts {
     /// The limits looser than the URDF's that the scenario allows (the summary's
     /// `limits_beyond_urdf`).
     pub(crate) limits_beyond_urdf: Vec<String>,
+    /// The URDF's accepted-with-a-warning findings (the summary's `model_warnings`).
+    pub(crate) model_warnings: Vec<String>,
 }
 
 /// The plant of a scenario at its initial configuration, with its initial torque and its hardware
@@ -862,6 +864,7 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
         m_bar_suggested,
         diagnostic_options,
         limits_beyond_urdf: beyond_urdf,
+        model_warnings: model.warnings().iter().map(|w| w.to_string()).collect(),
     })
 }
 

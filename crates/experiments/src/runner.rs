@@ -81,6 +81,7 @@ fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<S
         m_bar_suggested,
         diagnostic_options,
         limits_beyond_urdf,
+        model_warnings,
     } = build(loaded)?;
     let mut rec = Recorder::new(s, &model, &limits, &template, &infos, cost_tasks.as_ref(), &diag_names);
     // Refuse an output that would replace what tdectl did not write before anything runs.
@@ -153,6 +154,7 @@ fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<S
     summary.diagnostic_options = diagnostic_options;
     summary.limits_beyond_urdf = limits_beyond_urdf;
     summary.m_bar_suggested = m_bar_suggested;
+    summary.model_warnings = model_warnings;
     if let Some((out, plots)) = out {
         write_outputs(&summary, &log, &template, &diag_names, plots, out)?;
     }
@@ -212,6 +214,7 @@ fn summarize(
         diagnostic_options: Vec::new(),
         limits_beyond_urdf: Vec::new(),
         m_bar_suggested: None,
+        model_warnings: Vec::new(),
     }
 }
 

@@ -99,6 +99,11 @@ pub struct Summary {
     /// docs/scenarios.md, "TDE tuning").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub m_bar_suggested: Option<crate::tde_tuning::MBarSuggestion>,
+    /// What the robot's URDF was accepted with although a check failed (a zero-mass link with
+    /// inertia, a placeholder inertia, …; docs/robots.md), one line each: the model is
+    /// Pinocchio's reading of the file, and these are worth a look.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub model_warnings: Vec<String>,
 }
 
 impl Summary {

@@ -330,3 +330,29 @@ fn bad_inequality_tasks_are_named() {
         }
     }
 }
+
+#[test]
+fn a_run_states_what_its_urdf_was_accepted_with() {
+    let text = r#"
+robot = "../../crates/model/tests/data/example-robot-data/allegro_right.urdf"
+duration = 0.05
+initial_q = [0.0, 0.3, 0.3, 0.3, 0.0, 0.3, 0.3, 0.3, 0.0, 0.3, 0.3, 0.3, 0.5, 0.3, 0.3, 0.3]
+[plant]
+friction = "none"
+[sensors]
+quantization = 0.0
+[reference]
+kind = "set_point"
+q = [0.0, 0.3, 0.3, 0.3, 0.0, 0.3, 0.3, 0.3, 0.0, 0.3, 0.3, 0.3, 0.5, 0.3, 0.3, 0.3]
+[controller]
+kind = "pd"
+kp = 1.0
+kd = 0.1
+"#;
+    let (s, _) = run_text(text, &[], "allegro-warnings");
+    assert!(
+        s.model_warnings.iter().any(|w| w.contains("link_3.0") && w.contains("triangle inequality")),
+        "{:?}",
+        s.model_warnings
+    );
+}

@@ -76,6 +76,9 @@ pub fn describe(summary: &Summary, out: &Path) -> String {
             m.samples
         );
     }
+    for w in &summary.model_warnings {
+        s += &format!("  URDF accepted with a warning: {w}\n");
+    }
     for d in &summary.limits_beyond_urdf {
         s += &format!("  limit beyond the URDF's: {d}\n");
     }
