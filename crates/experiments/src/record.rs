@@ -93,9 +93,12 @@ fn task_values(
                     frame_placement(model, data, info.frame.expect("orientation task has a frame"))?.rotation;
                 let target = rotation_exp(&Vec3::new(t.x[0], t.x[1], t.x[2]));
                 let e = rotation_log(&(target * r.transpose()));
-                let w = rotation_log(&r);
-                values.extend(w.iter());
-                errors.extend(e.iter());
+                // The measured orientation in the target's chart, x_d − log(R_d Rᵀ): continuous
+                // where log(R) itself jumps (a rotation angle through π, a tool pointing down).
+                for c in 0..3 {
+                    values.push(t.x[c] - e[c]);
+                    errors.push(e[c]);
+                }
             }
             TaskKind::Joint { joints } => {
                 for (c, j) in joints.iter().enumerate() {
