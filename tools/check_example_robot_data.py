@@ -53,7 +53,14 @@ def urdf_joints(path):
                 lo, hi = -math.pi, math.pi
             joints.append(dict(name=j.get("name"), type=j.get("type"), lo=lo, hi=hi,
                                vel=vel if vel > 0 else 1.0,
-                               mimic=None if m is None else float(m.get("offset", "0"))))
+                               mimic=None if m is None else float(m.get("offset", "0")),
+                               leader=None if m is None else m.get("joint")))
+    # A mimic that cannot be followed (no such movable joint, itself, another follower) leaves an
+    # independent joint, as tdectl reads it (and Pinocchio, which ignores <mimic>).
+    leaders = {j["name"] for j in joints if j["mimic"] is None}
+    for j in joints:
+        if j["mimic"] is not None and (j["leader"] not in leaders or j["leader"] == j["name"]):
+            j["mimic"] = None
     return joints
 
 

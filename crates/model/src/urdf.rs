@@ -743,7 +743,11 @@ pub fn parse(text: &str) -> Result<UrdfRobot> {
     if links.is_empty() {
         return Err(ctx.err(root, format!("robot '{name}'"), "no <link> elements"));
     }
-    for j in &joints {
+    // A mimic that cannot be followed (no such leader, itself, another follower, a fixed joint):
+    // the joint is read as an independent joint, as Pinocchio's URDF reader (which ignores
+    // <mimic>) reads it, with a warning.
+    let mut dropped = Vec::new();
+    for (k, j) in joints.iter().enumerate() {
         if let Some(m) = &j.mimic {
             let leader = joints.iter().find(|o| o.name == m.joint);
             let reason = match leader {
@@ -754,13 +758,17 @@ pub fn parse(text: &str) -> Result<UrdfRobot> {
                 Some(_) => None,
             };
             if let Some(reason) = reason {
-                return Err(ModelError::Urdf {
+                ctx.warnings.borrow_mut().push(UrdfWarning {
                     element: format!("joint '{}' <mimic joint=\"{}\">", j.name, m.joint),
                     line: j.line,
-                    reason,
+                    reason: format!("{reason}: the <mimic> is ignored and '{}' is an independent joint", j.name),
                 });
+                dropped.push(k);
             }
         }
+    }
+    for k in dropped {
+        joints[k].mimic = None;
     }
     for (jn, _) in &armature {
         if !joints.iter().any(|j| &j.name == jn) {

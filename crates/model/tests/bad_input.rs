@@ -543,14 +543,21 @@ fn mimic_joint_is_fixed_at_its_offset() {
 
 #[test]
 fn bad_mimic() {
-    urdf_err(
-        &with(J2_DYNAMICS, &format!(r#"{J2_DYNAMICS}<mimic joint="nope"/>"#)),
-        &["joint 'j2'", "mimic", "nope", "no joint of that name"],
-    );
-    urdf_err(
-        &with(J2_DYNAMICS, &format!(r#"{J2_DYNAMICS}<mimic joint="j2"/>"#)),
-        &["joint 'j2'", "mimic", "itself"],
-    );
+    // A mimic that cannot be followed leaves an independent joint (as Pinocchio, which ignores
+    // <mimic>, reads it) with a warning naming it; the strict reading refuses it.
+    let full = Model::from_urdf_str(VALID).unwrap().nv();
+    for (leader, needles) in [
+        ("nope", &["joint 'j2'", "mimic", "nope", "no joint of that name", "independent joint"][..]),
+        ("j2", &["joint 'j2'", "mimic", "itself", "independent joint"][..]),
+    ] {
+        let text = with(J2_DYNAMICS, &format!(r#"{J2_DYNAMICS}<mimic joint="{leader}"/>"#));
+        let m = Model::from_urdf_str(&text).unwrap();
+        assert_eq!(m.nv(), full, "the follower stays a joint");
+        let w: Vec<String> = m.warnings().iter().map(|w| w.to_string()).collect();
+        assert!(needles.iter().all(|n| w.iter().any(|w| w.contains(n))), "{w:?}");
+        let e = Model::from_urdf_str_strict(&text).unwrap_err();
+        assert_names(&e, &needles[..needles.len() - 1]);
+    }
     urdf_err(
         &with(J2_DYNAMICS, &format!(r#"{J2_DYNAMICS}<mimic joint="j1" multiplier="x"/>"#)),
         &["joint 'j2'", "multiplier", "x"],
