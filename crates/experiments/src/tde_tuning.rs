@@ -9,11 +9,13 @@
 //!
 //! **The configurations.** A joint reference: its positions at [`REFERENCE_SAMPLES`] instants
 //! evenly spread over the scenario's duration (t = 0 and t = duration included). A task
-//! reference: q along its path is unknown before a run, so the start pose (the scenario's
-//! initial configuration) and [`NEAR_START_SAMPLES`] configurations drawn uniformly within
-//! ±[`NEAR_START_RADIUS`] (rad or m) of it, clipped to the joint limits. Optionally `samples` more,
-//! drawn uniformly within the joint limits (a continuous joint: within ±π). Every random draw is
-//! seeded by the scenario's seed, so the result is repeatable.
+//! reference: its [`kinematic_path`] from the start pose (the scenario's initial configuration),
+//! one configuration every [`PATH_INTERVAL`] (at most [`PATH_MAX_SAMPLES`]), and
+//! [`NEAR_START_SAMPLES`] configurations drawn uniformly within ±[`NEAR_START_RADIUS`] (rad or m)
+//! of the start pose, clipped to the joint limits (so that a short run, or one whose controller
+//! strays from the kinematic path early, is still covered). Optionally `samples` more, drawn
+//! uniformly within the joint limits (a continuous joint: within ±π). Every random draw is seeded
+//! by the scenario's seed, so the result is repeatable.
 //!
 //! **The q̈ noise.** The controller estimates q̈ from quantized encoder readings
 //! ([`tdectl_sim::Sensors`]). A quantization step Δ gives a reading error uniform in ±Δ/2 —
@@ -38,8 +40,9 @@
 //! `stability_margin`.
 
 use crate::error::{ExperimentError, ExperimentResult};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
+use tdectl_control::task::Tasks;
 use tdectl_model::analysis::{tde_condition, TdeCondition};
 use tdectl_model::{crba, Data, Model};
 use tdectl_sim::{Differentiation, SensorSettings, Sensors};
@@ -54,6 +57,22 @@ pub const REFERENCE_SAMPLES: usize = 201;
 pub const NEAR_START_SAMPLES: usize = 64;
 /// Half-width of the box around the start pose, rad (or m).
 pub const NEAR_START_RADIUS: f64 = 0.25;
+/// Integration step of the [`kinematic_path`], s.
+pub const PATH_STEP: f64 = 0.002;
+/// Interval between the configurations kept along the [`kinematic_path`], s (longer when the
+/// duration would give more than [`PATH_MAX_SAMPLES`]).
+pub const PATH_INTERVAL: f64 = 0.02;
+/// Most configurations kept along the [`kinematic_path`].
+pub const PATH_MAX_SAMPLES: usize = 1000;
+/// Gain K of the [`kinematic_path`]'s error feedback, 1/s.
+pub const PATH_GAIN: f64 = 20.0;
+/// Singular values of a level's J·P below this are damped (damped least squares), and
+/// [`PATH_DAMPING`] is the damping at a zero singular value.
+const PATH_SINGULAR: f64 = 0.05;
+/// Damping λ of the [`kinematic_path`]'s pseudo-inverses at a singular value 0.
+const PATH_DAMPING: f64 = 0.05;
+/// A floor on every damping, λ₀ (keeps the inverse bounded by 1/(2λ₀) even at σ → 0).
+const PATH_DAMPING_FLOOR: f64 = 1e-3;
 
 /// The configurations the condition is evaluated at, and where they come from.
 #[derive(Clone, Debug, Serialize)]
@@ -64,6 +83,12 @@ pub struct TdeSamples {
     pub reference: String,
     /// How they were taken, one sentence.
     pub description: String,
+    /// Of which along the task hierarchy's [`kinematic_path`] (0 for a joint reference).
+    pub path: usize,
+    /// The interval between those, s (`None` for a joint reference).
+    pub path_interval: Option<f64>,
+    /// Of which near the start pose (0 for a joint reference).
+    pub near_start: usize,
     /// Of which random within the joint limits.
     pub random: usize,
 }
@@ -175,9 +200,146 @@ fn interval(lo: f64, hi: f64) -> (f64, f64) {
     )
 }
 
-/// The configurations of the module's rule: along a joint reference, or the start pose and near it
-/// for a task reference; plus `random` within `position_limits`; seeded by `seed`.
+/// A task hierarchy's kinematic path: the configurations q(t) of [`kinematic_path`].
+#[derive(Clone, Debug)]
+pub struct KinematicPath {
+    /// One configuration every `interval`, from q0 at t = 0 to the duration.
+    pub configurations: Vec<Vec<f64>>,
+    /// Their spacing, s.
+    pub interval: f64,
+    /// Integration steps at which a joint limit (position or velocity) clamped the path.
+    pub clamped_steps: usize,
+}
+
+/// The damped least-squares inverse of `a` (m × n) and the projector onto its row space, from
+/// one SVD: each singular value σ is inverted as σ/(σ² + λ²), λ² = λ₀² + λ_s²·(1 − (σ/σ_s)²)
+/// below σ_s = [`PATH_SINGULAR`] (λ_s = [`PATH_DAMPING`], λ₀ = [`PATH_DAMPING_FLOOR`]), so the
+/// inverse stays bounded through a singularity; the projector keeps the directions with
+/// σ > 10⁻⁹ (the exact pseudo-inverse's A⁺A).
+fn damped_inverse_and_row_projector(a: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (m, n) = a.shape();
+    let svd = a.clone().svd(true, true);
+    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+        return (DMatrix::zeros(n, m), DMatrix::zeros(n, n));
+    };
+    let mut inverse = DMatrix::zeros(n, m);
+    let mut projector = DMatrix::zeros(n, n);
+    for (k, &sigma) in svd.singular_values.iter().enumerate() {
+        let shortfall = (1.0 - (sigma / PATH_SINGULAR).powi(2)).max(0.0);
+        let lambda2 = PATH_DAMPING_FLOOR.powi(2) + PATH_DAMPING.powi(2) * shortfall;
+        let v = vt.row(k).transpose();
+        inverse += (sigma / (sigma * sigma + lambda2)) * &v * u.column(k).transpose();
+        if sigma > 1e-9 {
+            projector += &v * v.transpose();
+        }
+    }
+    (inverse, projector)
+}
+
+/// The kinematic path of a task reference from `q0`: prioritized differential inverse kinematics
+/// (Siciliano–Slotine), q̇ = Σᵢ (JᵢPᵢ₋₁)^#(ẋ_d,i − K·x̃ᵢ − Jᵢq̇ᵢ₋₁), q̇ᵢ the sum up to level i,
+/// P₀ = I and Pᵢ = Pᵢ₋₁ − (JᵢPᵢ₋₁)⁺(JᵢPᵢ₋₁) the projector onto the null space of levels 1 … i,
+/// with damped least-squares inverses (^#, [`damped_inverse_and_row_projector`]) and K =
+/// [`PATH_GAIN`]; J, x̃ (the controllers' error chart: x − x_d, for an orientation
+/// log(R·R_dᵀ)) and ẋ_d are [`Tasks::evaluate`]'s on `model`. Integrated by explicit Euler with
+/// step [`PATH_STEP`] over 0 … `duration`, each joint's velocity clamped to the model's velocity
+/// limit and its position to `position_limits`; one configuration kept every [`PATH_INTERVAL`]
+/// (at most [`PATH_MAX_SAMPLES`], evenly spaced), t = 0 first.
+///
+/// What it is not: the closed-loop run. It is a first-order kinematic tracker with perfect
+/// velocity control — no dynamics, no torque limits, no inequality tasks, no controller gains or
+/// horizon — so where a run lags, saturates or is held by a bound, its q(t) differs from this
+/// path, and a joint limit clamps the path where the tasks would cross it. It samples the
+/// configurations the tasks ask for; `tdectl tde --check` runs the scenario to see the ones the
+/// controller reaches.
+pub fn kinematic_path(
+    model: &Model,
+    reference: &dyn tdectl_sim::reference::Reference,
+    q0: &[f64],
+    duration: f64,
+    position_limits: &[(f64, f64)],
+) -> ExperimentResult<KinematicPath> {
+    let n = model.nv();
+    if q0.len() != n || position_limits.len() != n {
+        return Err(bad(
+            "initial_q",
+            format!("{q0:?}"),
+            format!("{} entries, the robot has {n} joints", q0.len()),
+        ));
+    }
+    if !(duration.is_finite() && duration >= 0.0) {
+        return Err(bad("duration", format!("{duration}"), "must be finite and ≥ 0"));
+    }
+    let mut sample = reference.template();
+    let unit = vec![1.0; sample.tasks.len()];
+    let tasks = Tasks::from_reference(model, &sample, &unit, &unit)?;
+    let mut state = tasks.state();
+    let velocity_limit: Vec<f64> =
+        model.velocity_limits().map(|v| if v.is_finite() && v > 0.0 { v } else { f64::INFINITY }).collect();
+    let steps = (duration / PATH_STEP).ceil().max(0.0) as usize;
+    let h = if steps > 0 { duration / steps as f64 } else { 0.0 };
+    // Keep every `every`-th step: PATH_INTERVAL, or wider to stay within PATH_MAX_SAMPLES.
+    let every =
+        ((PATH_INTERVAL / PATH_STEP).round() as usize).max(steps.div_ceil(PATH_MAX_SAMPLES - 1)).max(1);
+    let zero = vec![0.0; n];
+    let mut q = DVector::from_column_slice(q0);
+    let mut configurations = vec![q0.to_vec()];
+    let mut clamped_steps = 0;
+    for k in 0..steps {
+        reference.sample(k as f64 * h, &mut sample);
+        tasks.evaluate(q.as_slice(), &zero, &sample, &mut state)?;
+        let mut qdot = DVector::zeros(n);
+        let mut p = DMatrix::<f64>::identity(n, n);
+        for l in 0..tasks.levels() {
+            let rows = tasks.level_rows(l);
+            if rows.is_empty() {
+                continue;
+            }
+            let j = state.jacobian.rows(rows.start, rows.len()).clone_owned();
+            let desired = state.target_velocity.rows(rows.start, rows.len())
+                - PATH_GAIN * state.error.rows(rows.start, rows.len());
+            let a = &j * &p;
+            let (inverse, row_space) = damped_inverse_and_row_projector(&a);
+            qdot += inverse * (desired - &j * &qdot);
+            p -= row_space;
+        }
+        let mut clamped = false;
+        for i in 0..n {
+            let v = qdot[i].clamp(-velocity_limit[i], velocity_limit[i]);
+            let (lo, hi) = position_limits[i];
+            let next = q[i] + h * v;
+            let c = if next < lo {
+                lo
+            } else if next > hi {
+                hi
+            } else {
+                next
+            };
+            clamped |= v != qdot[i] || c != next;
+            q[i] = c;
+        }
+        clamped_steps += usize::from(clamped);
+        if q.iter().any(|x| !x.is_finite()) {
+            return Err(bad(
+                "tasks",
+                format!("t = {:.3} s", k as f64 * h),
+                "the kinematic path left the finite numbers",
+            ));
+        }
+        if (k + 1) % every == 0 || k + 1 == steps {
+            configurations.push(q.as_slice().to_vec());
+        }
+    }
+    Ok(KinematicPath { configurations, interval: every as f64 * h, clamped_steps })
+}
+
+/// The configurations of the module's rule: along a joint reference; or along the task
+/// hierarchy's [`kinematic_path`] on `model` and near the start pose for a task reference; plus
+/// `random` within `position_limits`; seeded by `seed`. A task reference whose path cannot be
+/// followed (an error of the task model) keeps the start pose and the near-start samples, and says
+/// why in the description.
 pub fn sample_configurations(
+    model: &Model,
     reference: &dyn tdectl_sim::reference::Reference,
     q0: &[f64],
     duration: f64,
@@ -189,6 +351,7 @@ pub fn sample_configurations(
     let mut sample = reference.template();
     let mut configurations = Vec::new();
     let (kind, description);
+    let (mut path, mut path_interval, mut near_start) = (0, None, 0);
     if sample.joint.is_some() {
         for k in 0..REFERENCE_SAMPLES {
             let t = duration * k as f64 / (REFERENCE_SAMPLES - 1) as f64;
@@ -201,7 +364,26 @@ pub fn sample_configurations(
         description =
             format!("the joint reference's positions at {REFERENCE_SAMPLES} instants over 0…{duration} s");
     } else {
-        configurations.push(q0.to_vec());
+        let along = match kinematic_path(model, reference, q0, duration, position_limits) {
+            Ok(p) => {
+                path = p.configurations.len();
+                path_interval = Some(p.interval);
+                configurations = p.configurations;
+                let clamped = if p.clamped_steps > 0 {
+                    format!(", a joint limit clamping it at {} of its {PATH_STEP} s steps", p.clamped_steps)
+                } else {
+                    String::new()
+                };
+                format!(
+                    "the kinematic path of the task hierarchy from the start pose (prioritized differential IK, not the closed-loop run{clamped}): {path} configurations every {:.0} ms over 0…{duration} s",
+                    p.interval * 1e3
+                )
+            }
+            Err(e) => {
+                configurations.push(q0.to_vec());
+                format!("the start pose (no kinematic path: {e})")
+            }
+        };
         for _ in 0..NEAR_START_SAMPLES {
             configurations.push(
                 q0.iter()
@@ -213,9 +395,10 @@ pub fn sample_configurations(
                     .collect(),
             );
         }
+        near_start = NEAR_START_SAMPLES;
         kind = "task_reference";
         description = format!(
-            "a task reference: the start pose and {NEAR_START_SAMPLES} configurations within ±{NEAR_START_RADIUS} of it inside the joint limits (q along the path is unknown before a run)"
+            "a task reference: {along}, and {NEAR_START_SAMPLES} configurations within ±{NEAR_START_RADIUS} of the start pose inside the joint limits"
         );
     }
     for _ in 0..random {
@@ -234,7 +417,15 @@ pub fn sample_configurations(
     } else {
         description
     };
-    TdeSamples { configurations, reference: kind.into(), description, random }
+    TdeSamples {
+        configurations,
+        reference: kind.into(),
+        description,
+        path,
+        path_interval,
+        near_start,
+        random,
+    }
 }
 
 /// M(q) at each configuration.
@@ -468,6 +659,12 @@ pub struct TdeSamplesInfo {
     pub reference: String,
     /// How they were taken.
     pub description: String,
+    /// Of which along the task hierarchy's kinematic path (0 for a joint reference).
+    pub path: usize,
+    /// Their interval, s (`None` for a joint reference).
+    pub path_interval: Option<f64>,
+    /// Of which near the start pose (0 for a joint reference).
+    pub near_start: usize,
     /// Of which random within the joint limits.
     pub random: usize,
 }
@@ -493,6 +690,7 @@ impl TuningInputs<'_> {
         budget: f64,
     ) -> ExperimentResult<(TdeSamples, Vec<DMatrix<f64>>, MBarSuggestion)> {
         let samples = sample_configurations(
+            self.model,
             self.reference,
             self.q0,
             self.duration,
@@ -502,7 +700,8 @@ impl TuningInputs<'_> {
         );
         let m = inertias(self.model, &samples.configurations)?;
         let sigma = qdd_noise_std(self.sensors, self.sample_time)?;
-        let suggestion = suggest_m_bar(&m, &sigma, self.torque_limit, budget)?;
+        let mut suggestion = suggest_m_bar(&m, &sigma, self.torque_limit, budget)?;
+        suggestion.method = format!("{}; the configurations: {}", suggestion.method, samples.description);
         Ok((samples, m, suggestion))
     }
 }
@@ -511,6 +710,22 @@ impl TuningInputs<'_> {
 /// count.
 pub fn has_dissertation_m_bar(robot: &str, n: usize) -> bool {
     matches!((robot, n), ("planar3" | "planar3_vertical", 3) | ("iiwa14", 7))
+}
+
+/// The configurations `tdectl tde` evaluates for a scenario (its rule, module docs), with `random`
+/// more within the joint limits: the model, reference, start pose and limits built as for a run.
+pub fn scenario_samples(loaded: &crate::LoadedScenario, random: usize) -> ExperimentResult<TdeSamples> {
+    crate::build::with_tuning_inputs(loaded, |inputs, _| {
+        Ok(sample_configurations(
+            inputs.model,
+            inputs.reference,
+            inputs.q0,
+            inputs.duration,
+            inputs.position_limits,
+            random,
+            inputs.seed,
+        ))
+    })
 }
 
 /// The report of `tdectl tde`: the condition of `m_bar` (else the controller's own M̄, if it uses
@@ -547,6 +762,9 @@ pub fn tde_tuning(
                 count: samples.configurations.len(),
                 reference: samples.reference,
                 description: samples.description,
+                path: samples.path,
+                path_interval: samples.path_interval,
+                near_start: samples.near_start,
                 random: samples.random,
             },
             m_bar_given_source: source,

@@ -1,9 +1,11 @@
 //! TDE tuning: the q̈ noise of the sensor chain, the suggested M̄ (in (0, 2) with the margin it
 //! states, within the budget) and the controllers' defaults on a robot that is not planar3:
-//! every kind builds on 7 joints with an empty `[controller]`, and on a URDF robot a TDE
-//! controller takes the suggestion.
+//! every kind builds on 7 joints with an empty `[controller]`, on a URDF robot a TDE
+//! controller takes the suggestion, and a task reference is sampled along its kinematic path.
 
-use tdectl_experiments::tde_tuning::{qdd_noise_std, tde_tuning, DEFAULT_NOISE_BUDGET, QDD_NOISE_FLOOR};
+use tdectl_experiments::tde_tuning::{
+    qdd_noise_std, scenario_samples, tde_tuning, DEFAULT_NOISE_BUDGET, NEAR_START_SAMPLES, QDD_NOISE_FLOOR,
+};
 use tdectl_experiments::{check_scenario, load_scenario};
 use tdectl_sim::{Differentiation, SensorSettings};
 
@@ -66,4 +68,32 @@ fn every_kind_builds_on_seven_joints_and_a_urdf_robot_takes_the_suggestion() {
     let g = load_scenario(&f, &["controller.g_bar=[1, 2, 3, 4, 5, 6, 7]".into()]).unwrap();
     assert_eq!(tde_tuning(&g, None, 0, 0.05).unwrap().m_bar_given.unwrap()[1], 0.5);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_task_reference_is_sampled_along_its_kinematic_path() {
+    // The Panda's three levels: the TCP circle and orientation leave the elbow self-motion, on
+    // which the posture task swings joint 1 by ±0.2 rad; 10 s every 20 ms plus t = 0.
+    let f = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/panda/himpc-tasks.toml");
+    let loaded = load_scenario(std::path::Path::new(f), &[]).unwrap();
+    let samples = scenario_samples(&loaded, 0).unwrap();
+    assert_eq!(samples.reference, "task_reference");
+    assert_eq!((samples.path, samples.near_start, samples.random), (501, NEAR_START_SAMPLES, 0));
+    assert_eq!(samples.configurations.len(), 501 + NEAR_START_SAMPLES);
+    assert!((samples.path_interval.unwrap() - 0.02).abs() < 1e-12);
+    assert!(samples.description.contains("kinematic path"), "{}", samples.description);
+    let q0 = loaded.scenario.initial_q.clone().unwrap();
+    assert_eq!(samples.configurations[0], q0);
+    let path = &samples.configurations[..samples.path];
+    let swing = path.iter().map(|q| (q[0] - q0[0]).abs()).fold(0.0, f64::max);
+    assert!(swing > 0.15 && swing < 0.2 + 1e-3, "joint 1 moves {swing} rad along the path");
+    // The suggestion holds over these samples, and the start-only samples' suggestion does not:
+    // along the path its eigenvalues leave (0, 2).
+    let t = tde_tuning(&loaded, Some(vec![0.16, 0.28, 0.25, 0.28, 0.031, 0.031, 0.0065]), 0, 0.05).unwrap();
+    assert_eq!(t.samples.count, samples.configurations.len());
+    let c = &t.suggested.condition;
+    assert!(c.holds && c.margin > 0.05, "{c:?}");
+    let old = t.condition_given.unwrap();
+    assert!(!old.holds && old.eigenvalue_max > 2.0, "{old:?}");
+    assert!(t.suggested.method.contains("kinematic path"), "{}", t.suggested.method);
 }
