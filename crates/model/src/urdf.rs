@@ -761,7 +761,10 @@ pub fn parse(text: &str) -> Result<UrdfRobot> {
                 ctx.warnings.borrow_mut().push(UrdfWarning {
                     element: format!("joint '{}' <mimic joint=\"{}\">", j.name, m.joint),
                     line: j.line,
-                    reason: format!("{reason}: the <mimic> is ignored and '{}' is an independent joint", j.name),
+                    reason: format!(
+                        "{reason}: the <mimic> is ignored and '{}' is an independent joint",
+                        j.name
+                    ),
                 });
                 dropped.push(k);
             }

@@ -947,3 +947,134 @@ fn joint_limit_check_passes_the_dissertation_sinusoid_and_names_violations() {
     );
     assert_param(check_joint_limits(&JointSinusoid::dissertation_default(), &planar, -1.0), "duration", "-1");
 }
+
+/// A task hierarchy described as data on iiwa14: every segment law's velocity and acceleration
+/// are the time derivatives of its position (central differences; for an orientation the angular
+/// velocity of the target rotation), the targets are continuous across segment boundaries, and
+/// `sample` allocates nothing.
+#[test]
+fn task_reference_laws_are_consistent_and_sample_without_allocating() {
+    use tdectl_sim::reference::{Centre, Goal, Segment, TaskDefinition, TaskReference};
+    let model = robots::load("iiwa14").unwrap();
+    let q0 = [0.0, 0.5, 0.0, -1.2, 0.0, 0.9, 0.0];
+    let position = |axes: Vec<usize>| TaskKind::Position { frame: "tcp".into(), axes };
+    let def = |name: &str, kind: TaskKind, level: usize, segments: Vec<Segment>| TaskDefinition {
+        name: name.into(),
+        kind,
+        level,
+        segments,
+    };
+    let tasks = vec![
+        def(
+            "tcp",
+            position(vec![0, 1, 2]),
+            1,
+            vec![
+                Segment::Move { goal: Goal::By(vec![0.0, 0.05, -0.03]), duration: 1.0 },
+                Segment::Arc {
+                    centre: Centre::Offset(vec![-0.04, 0.0, 0.0]),
+                    normal: [0.0, 0.3, 1.0],
+                    turns: -0.75,
+                    duration: 1.0,
+                },
+                Segment::Waypoints {
+                    times: vec![0.4, 1.0],
+                    points: vec![vec![0.01, 0.0, 0.0], vec![0.0, 0.02, 0.0]],
+                    relative: true,
+                    stop: false,
+                },
+                Segment::Circle {
+                    centre: Centre::Towards { point: [0.0, 0.0, 0.0], radius: 0.05 },
+                    normal: [0.0, 0.0, 1.0],
+                    period: 2.0,
+                    direction: -1.0,
+                    ramp: 0.5,
+                },
+            ],
+        ),
+        def(
+            "rot",
+            TaskKind::Orientation { frame: "tcp".into() },
+            2,
+            vec![
+                Segment::Hold { duration: Some(0.5) },
+                Segment::Move { goal: Goal::By(vec![0.2, -0.1, 0.3]), duration: 2.0 },
+            ],
+        ),
+        def(
+            "tool",
+            TaskKind::Pointing {
+                frame: "tcp".into(),
+                axis: [0.0, 0.0, 1.0],
+                basis: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            },
+            2,
+            vec![Segment::Move { goal: Goal::To(vec![0.3, 0.3, -0.9]), duration: 1.5 }],
+        ),
+        def(
+            "q",
+            TaskKind::Joint { joints: vec![0, 6] },
+            3,
+            vec![
+                Segment::SetPoint { goal: Goal::By(vec![0.0, 0.0]), duration: Some(0.2) },
+                Segment::Sinusoid { amplitude: vec![0.2, -0.1], period: 1.5, ramp: 0.7, center: None },
+            ],
+        ),
+    ];
+    let r = TaskReference::new(&model, &q0, &tasks).unwrap();
+    let (mut a, mut b, mut c) = (r.template(), r.template(), r.template());
+    let h = 1e-5;
+    let mut t = 0.013;
+    while t < 4.5 {
+        r.sample(t - h, &mut a);
+        r.sample(t, &mut b);
+        r.sample(t + h, &mut c);
+        for k in 0..b.tasks.len() {
+            let (x0, x1, x2) = (&a.tasks[k], &b.tasks[k], &c.tasks[k]);
+            if let TaskKind::Orientation { .. } = x1.kind {
+                let rot = |x: &nalgebra::DVector<f64>| {
+                    tdectl_model::spatial::rotation_exp(&Vector3::new(x[0], x[1], x[2]))
+                };
+                let w = rotation_log(&(rot(&x2.x) * rot(&x0.x).transpose())) / (2.0 * h);
+                assert!((w - Vector3::new(x1.v[0], x1.v[1], x1.v[2])).norm() < 1e-6, "rot ω at t = {t}");
+                continue;
+            }
+            for i in 0..x1.x.len() {
+                let v = (x2.x[i] - x0.x[i]) / (2.0 * h);
+                let acc = (x2.v[i] - x0.v[i]) / (2.0 * h);
+                assert!(
+                    (v - x1.v[i]).abs() < 1e-6 * (1.0 + v.abs()),
+                    "{} v[{i}] at t = {t}: {v} vs {}",
+                    x1.name,
+                    x1.v[i]
+                );
+                assert!(
+                    (acc - x1.a[i]).abs() < 1e-4 * (1.0 + acc.abs()),
+                    "{} a[{i}] at t = {t}: {acc} vs {}",
+                    x1.name,
+                    x1.a[i]
+                );
+            }
+        }
+        t += 0.0371;
+    }
+    // Continuous across the boundaries (1.0, 2.0, 3.0 s for the TCP; 0.5, 2.5 s; 1.5 s; 0.2 s).
+    for tb in [0.2, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0] {
+        r.sample(tb - 1e-9, &mut a);
+        r.sample(tb + 1e-9, &mut c);
+        for (x0, x2) in a.tasks.iter().zip(&c.tasks) {
+            assert!(
+                (&x0.x - &x2.x).amax() < 1e-7 && (&x0.v - &x2.v).amax() < 1e-6,
+                "{} jumps at {tb}",
+                x0.name
+            );
+        }
+    }
+    let mut out = r.template();
+    let n = allocations_in(|| {
+        for k in 0..1000 {
+            r.sample(k as f64 * 0.005, &mut out);
+        }
+    });
+    assert_eq!(n, 0);
+}

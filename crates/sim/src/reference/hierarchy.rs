@@ -203,10 +203,13 @@ struct Piece {
 /// How a task's internal coordinates map to its target.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Space {
-    /// A vector of `dim` coordinates (joint tasks), or of 3 for a position task with `axes`.
+    /// The task's own coordinates (joint tasks).
     Vector,
+    /// The frame's full world position (3), the task's `axes` selected from it.
     Position,
+    /// A rotation vector (3).
     Rotation,
+    /// A unit direction (3), projected on the pointing task's basis.
     Direction,
 }
 
@@ -214,8 +217,6 @@ enum Space {
 struct Track {
     target: TaskTarget,
     space: Space,
-    /// Internal dimension (3 for positions, rotations, directions).
-    dim: usize,
     pieces: Vec<Piece>,
 }
 
@@ -650,7 +651,6 @@ impl TaskReference {
                 v: nalgebra::DVector::zeros(dim),
                 a: nalgebra::DVector::zeros(dim),
             };
-            let inner = if matches!(space, Space::Vector) { start.len() } else { 3 };
             lines.push(format!(
                 "L{} {} ({}): {}",
                 def.level,
@@ -662,7 +662,7 @@ impl TaskReference {
                     def.segments.iter().map(seg_name).collect::<Vec<_>>().join(", ")
                 }
             ));
-            tracks.push(Track { target, space, dim: inner, pieces });
+            tracks.push(Track { target, space, pieces });
         }
         Ok(Self { tracks, description: format!("tasks: {}", lines.join("; ")) })
     }
@@ -776,7 +776,6 @@ impl Track {
                 }
             }
         }
-        debug_assert!(self.dim <= 3 || self.space == Space::Vector);
     }
 }
 
