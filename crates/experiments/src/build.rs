@@ -964,3 +964,52 @@ fn diagnostic_options(s: &Scenario, hw: &hardware::Resolved) -> Vec<String> {
 pub fn check_scenario(loaded: &LoadedScenario) -> ExperimentResult<()> {
     build(loaded).map(|_| ())
 }
+
+/// A scenario's controller, reference and sensors outside the closed loop: what a caller's own
+/// loop (another simulator, a robot) needs to run the controller the scenario describes, built
+/// and checked exactly as a run builds them.
+pub struct Embedded {
+    /// The controller (with the scenario's rate limit and TDE-inertia options).
+    pub controller: Box<dyn tdectl_control::Controller>,
+    /// Its name in summaries (`himpc`, `aismc+mhat_nominal`, …).
+    pub controller_name: String,
+    /// Its diagnostics' names.
+    pub diag_names: Vec<String>,
+    /// The scenario's reference.
+    pub reference: Box<dyn Reference>,
+    /// The reference's first sample (its shape: joint target or tasks in priority order).
+    pub template: ReferenceSample,
+    /// The sensor chain of the scenario (encoders, differentiation, noise).
+    pub sensors: Sensors,
+    /// The robot (the plant's model).
+    pub model: Model,
+    /// The start configuration.
+    pub initial_q: Vec<f64>,
+    /// Position (lower, upper), velocity and torque limits per joint.
+    pub limits: Limits,
+    /// T_s, s.
+    pub sample_time: f64,
+    /// The M̄ a TDE controller took from the suggestion (none given, no dissertation default).
+    pub m_bar_suggested: Option<crate::tde_tuning::MBarSuggestion>,
+}
+
+/// Build a scenario's controller, reference and sensors for a loop of the caller's own; every
+/// input error surfaces here, as `run` would give it.
+pub fn embed(loaded: &LoadedScenario) -> ExperimentResult<Embedded> {
+    let parts = build(loaded)?;
+    let s = &loaded.scenario;
+    let initial_q = parts.cl.plant.q().to_vec();
+    Ok(Embedded {
+        controller: parts.cl.controller,
+        controller_name: parts.controller_name,
+        diag_names: parts.diag_names,
+        reference: parts.cl.reference,
+        template: parts.template,
+        sensors: parts.cl.sensors,
+        model: load_model(s, &loaded.base_dir)?,
+        initial_q,
+        limits: parts.limits,
+        sample_time: s.sample_time,
+        m_bar_suggested: parts.m_bar_suggested,
+    })
+}

@@ -40,7 +40,7 @@ pub mod tasks;
 pub mod tde_tuning;
 
 pub use bench::{bench_scenario, BenchReport};
-pub use build::check_scenario;
+pub use build::{check_scenario, embed, Embedded};
 pub use build::hardware_effects;
 pub use build::input_files;
 pub use error::{ExperimentError, ExperimentResult};
@@ -48,6 +48,6 @@ pub use health::{HealthThresholds, Warning};
 pub use log::{write_atomically, LogError, RunLog};
 pub use plot::{is_tdectl_png, plot_panels, plot_xy, Limit, Panel, PlotError, Series};
 pub use qp_dump::{QpDump, StepRange};
-pub use runner::{run_scenario, run_scenario_unwritten, RunOptions};
+pub use runner::{run_scenario, run_scenario_unwritten, run_scenario_with_log, RunOptions};
 pub use scenario::{load_scenario, parse_scenario, LoadedScenario, Scenario};
 pub use summary::{Costs, Summary, Violations, WatchdogStats};

@@ -58,15 +58,20 @@ fn open_dump(opts: &RunOptions, inputs: &[PathBuf], out: &OutputDir) -> Experime
 
 /// Build, run, and write one scenario.
 pub fn run_scenario(loaded: &LoadedScenario, opts: &RunOptions) -> ExperimentResult<Summary> {
-    run(loaded, Some(opts))
+    run(loaded, Some(opts)).map(|(s, _)| s)
 }
 
 /// Build and run one scenario, and assess it, writing nothing (no QP dump, no outputs).
 pub fn run_scenario_unwritten(loaded: &LoadedScenario) -> ExperimentResult<Summary> {
+    run(loaded, None).map(|(s, _)| s)
+}
+
+/// [`run_scenario_unwritten`], keeping the run's log (every column `log.csv` would hold).
+pub fn run_scenario_with_log(loaded: &LoadedScenario) -> ExperimentResult<(Summary, RunLog)> {
     run(loaded, None)
 }
 
-fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<Summary> {
+fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<(Summary, RunLog)> {
     let s = &loaded.scenario;
     let Parts {
         model,
@@ -161,7 +166,7 @@ fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<S
     if let Some(w) = dump {
         w.finish()?;
     }
-    Ok(summary)
+    Ok((summary, log))
 }
 
 /// The summary of a finished closed loop, before its health is assessed.
