@@ -297,20 +297,43 @@ fn mid_range(obj: &serde_json::Map<String, serde_json::Value>, base: Option<&str
         .collect())
 }
 
-/// `set` as `key=value` overrides (values as the scenario file would write them).
+/// `set` as `key=value` overrides, each value written as TOML: a Python string as a string, a
+/// bool, an int or float (numpy scalars too), and lists, tuples or 1-D arrays of them.
 fn overrides(set: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<String>> {
     let mut out = Vec::new();
     if let Some(d) = set {
         for (k, v) in d.iter() {
             let key: String = k.extract()?;
-            let value = v.str()?.to_string();
-            let value =
-                if v.is_instance_of::<pyo3::types::PyString>() { format!("\"{value}\"") } else { value };
-            let value = if v.is_instance_of::<pyo3::types::PyBool>() { value.to_lowercase() } else { value };
-            out.push(format!("{key}={value}"));
+            out.push(format!("{key}={}", toml_value(&key, &v)?));
         }
     }
     Ok(out)
+}
+
+fn toml_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
+    if let Ok(s) = v.downcast::<pyo3::types::PyString>() {
+        return Ok(toml::Value::String(s.to_string()).to_string());
+    }
+    if let Ok(b) = v.downcast::<pyo3::types::PyBool>() {
+        return Ok(b.is_true().to_string());
+    }
+    if v.is_instance_of::<pyo3::types::PyInt>() {
+        return Ok(v.extract::<i64>()?.to_string());
+    }
+    if let Ok(x) = v.extract::<f64>() {
+        if !x.is_finite() {
+            return Err(PyValueError::new_err(format!("set[{key}] = {x}: not a finite number")));
+        }
+        return Ok(format!("{x:?}"));
+    }
+    if let Ok(items) = v.try_iter() {
+        let parts = items.map(|item| toml_value(key, &item?)).collect::<PyResult<Vec<_>>>()?;
+        return Ok(format!("[{}]", parts.join(", ")));
+    }
+    Err(PyValueError::new_err(format!(
+        "set[{key}]: {} is not a TOML value (str, bool, number or a list of them)",
+        v.repr()?
+    )))
 }
 
 /// A controller as a scenario describes it, for a loop of the caller's own.
@@ -736,9 +759,26 @@ impl Sensors {
         Ok((m.q.as_slice().to_pyarray(py), m.v.as_slice().to_pyarray(py), m.a.as_slice().to_pyarray(py)))
     }
 
-    /// Forget the past samples (the next measurement starts at rest).
-    fn reset(&mut self) {
-        self.sensors.reset();
+    /// Forget the past samples: the next measurement takes the arm to have been at rest, or,
+    /// with `q` and `v`, to be moving at v through q (the next measurement, of the arm at q,
+    /// reports v): for a bumpless start on a running robot.
+    #[pyo3(signature = (q=None, v=None))]
+    fn reset(
+        &mut self,
+        q: Option<PyReadonlyArray1<'_, f64>>,
+        v: Option<PyReadonlyArray1<'_, f64>>,
+    ) -> PyResult<()> {
+        match (q, v) {
+            (None, None) => {
+                self.sensors.reset();
+                Ok(())
+            }
+            (Some(q), Some(v)) => {
+                let (q, v) = (to_vec(&q), to_vec(&v));
+                self.sensors.start_moving(&q, &v, self.dt).map_err(value_error)
+            }
+            _ => Err(PyValueError::new_err("reset: give both q and v (a moving start) or neither")),
+        }
     }
 }
 

@@ -1,7 +1,8 @@
 """MuJoCo models of tdectl's robots, and a torque-driven plant stepped at the control rate.
 
-Pure Python (``mujoco`` + ``numpy``); it does not import the compiled extension
-``tdectl._native``, so it can be used and tested on its own.
+Pure Python (``mujoco`` + ``numpy``): the models and the plant do not need the compiled
+extension ``tdectl._native`` and are tested on their own; :func:`closed_loop`, which runs a
+scenario's controller on them, imports it when called.
 
 What maps to what (URDF → MuJoCo), as :func:`model_from_urdf` builds it:
 

@@ -17,10 +17,12 @@ SCEN = ROOT / "scenarios"
 
 
 def tdectl_binary():
-    for p in (ROOT / "target/debug/tdectl", ROOT / "target/release/tdectl"):
+    """The `tdectl` binary `cargo test --workspace` builds (under $CARGO_TARGET_DIR if set)."""
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    for p in (target / "debug/tdectl", target / "release/tdectl"):
         if p.exists():
             return p
-    pytest.skip("no tdectl binary (cargo build -p tdectl)")
+    pytest.fail(f"no tdectl binary under {target}: build it with `cargo build -p tdectl` (./test.sh does)")
 
 
 def inspect(robot, q, v, a, tau, frame, lock=()):
@@ -195,6 +197,12 @@ def test_run_returns_the_summary_and_the_log():
     summary, log = tdectl.run(str(SCEN / "ch2/table2.1-aismc.toml"), set={"duration": 0.2, "plant.substeps": 5})
     assert summary["status"] == "ok" and summary["controller"] == "aismc"
     assert len(log["t"]) == 200 and log["q0"].dtype == np.float64
+    # Overrides as Python values: numpy scalars and arrays, strings as strings.
+    s2, _ = tdectl.run(
+        SCEN / "ch2/table2.1-ibs.toml",
+        set={"duration": np.float64(0.1), "controller.g_bar": np.array([14.0, 32.0, 80.0]), "sensors.differentiation": "backward_difference"},
+    )
+    assert s2["status"] == "ok" and s2["simulated_time"] == pytest.approx(0.1)
 
 
 def test_errors_are_value_errors_naming_the_field_and_value():
@@ -218,3 +226,41 @@ def test_errors_are_value_errors_naming_the_field_and_value():
         tdectl.run(str(SCEN / "ch2/table2.1-aismc.toml"), set={"duration": -1.0})
     with pytest.raises(ValueError):
         tdectl.Sensors(3, 0.0)
+
+
+def test_a_controller_starts_bumplessly_on_a_moving_arm():
+    # Table 2.1's AISMC on MuJoCo's planar3: at t = 2 s, the arm moving at up to 1.5 rad/s, the
+    # controller and its sensors are replaced by fresh ones — started on the moving arm
+    # (Sensors.reset(q, v), the measured torque as the first tau_prev), or naively (sensors
+    # that take the arm to be at rest). Over the next 0.5 s the moving start's largest error is
+    # of the uninterrupted controller's order (measured 3.5e-4 against 1.1e-4 rad: AISMC's
+    # adaptive gains start again), the naive one's 5× larger still (1.9e-3 rad).
+    pytest.importorskip("mujoco")
+    from tdectl.mujoco import plant_from_urdf
+
+    path = str(SCEN / "ch2/table2.1-aismc.toml")
+
+    def run(swap):
+        ctrl, sensors = tdectl.Controller.from_scenario(path), tdectl.Sensors.from_scenario(path)
+        plant = plant_from_urdf(str(ROOT / "robots/planar3.urdf"), friction="smooth")
+        plant.reset(ctrl.initial_q)
+        dt, applied, err = ctrl.sample_time, np.zeros(3), []
+        for k in range(2500):
+            t = k * dt
+            if k == 2000 and swap is not None:
+                ctrl, sensors = tdectl.Controller.from_scenario(path), tdectl.Sensors.from_scenario(path)
+                if swap == "moving":
+                    sensors.reset(plant.q.copy(), plant.v.copy())
+            q, v, a = sensors.measure(t, plant.q, applied)
+            tau = ctrl.step_scenario(t, q, v, a, applied)
+            if k >= 2000:
+                err.append(np.abs(ctrl.reference(t)["q"] - plant.q))
+            plant.step(tau, substeps=10)
+            applied = plant.applied_torque.copy()
+        return np.max(err)
+
+    through, moving, naive = run(None), run("moving"), run("naive")
+    assert moving < 5.0 * through, (through, moving, naive)
+    assert naive > 3.0 * moving, (through, moving, naive)
+    with pytest.raises(ValueError, match="both q and v"):
+        tdectl.Sensors(3, 1e-3).reset(np.zeros(3))

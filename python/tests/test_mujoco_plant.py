@@ -37,7 +37,15 @@ def _load(name: str, path: Path):
 tm = _load("tdectl_mujoco_standalone", REPO / "python" / "tdectl" / "mujoco.py")
 itdc = _load("independent_tdc", HERE / "independent_tdc.py")
 
-TDECTL = Path(os.environ.get("TDECTL_BIN", REPO / "target" / "release" / "tdectl"))
+def _binary():
+    """`tdectl` as `cargo test --workspace` builds it (under $CARGO_TARGET_DIR if set), or $TDECTL_BIN."""
+    if "TDECTL_BIN" in os.environ:
+        return Path(os.environ["TDECTL_BIN"])
+    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
+    return next((p for p in (target / "debug" / "tdectl", target / "release" / "tdectl") if p.exists()), target / "debug" / "tdectl")
+
+
+TDECTL = _binary()
 needs_tdectl = pytest.mark.skipif(
     not TDECTL.exists(), reason=f"{TDECTL} missing: run `cargo build --release -p tdectl` first"
 )

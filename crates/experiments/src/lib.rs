@@ -40,9 +40,9 @@ pub mod tasks;
 pub mod tde_tuning;
 
 pub use bench::{bench_scenario, BenchReport};
-pub use build::{check_scenario, embed, Embedded};
 pub use build::hardware_effects;
 pub use build::input_files;
+pub use build::{check_scenario, embed, Embedded};
 pub use error::{ExperimentError, ExperimentResult};
 pub use health::{HealthThresholds, Warning};
 pub use log::{write_atomically, LogError, RunLog};

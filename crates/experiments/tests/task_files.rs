@@ -364,12 +364,17 @@ fn the_example_hierarchies_run_clean_with_the_suggested_m_bar() {
     for robot in ["panda", "ur5"] {
         let dir = root().join(format!("scenarios/{robot}"));
         let text = std::fs::read_to_string(dir.join("himpc-tasks.toml")).unwrap();
-        let text: String = text.lines().filter(|l| !l.starts_with("m_bar =")).map(|l| format!("{l}\n")).collect();
+        let text: String =
+            text.lines().filter(|l| !l.starts_with("m_bar =")).map(|l| format!("{l}\n")).collect();
         let scenario = parse_scenario(&text, &[], "himpc-tasks.toml").unwrap();
         let loaded = LoadedScenario { scenario, name: format!("{robot}-suggested"), base_dir: dir };
         let s = run_scenario_unwritten(&loaded).unwrap();
         let m = s.m_bar_suggested.as_ref().expect("the suggestion is stated");
-        assert!(m.condition.eigenvalue_min > 0.05 && m.condition.eigenvalue_max < 1.95, "{robot}: {:?}", m.condition);
+        assert!(
+            m.condition.eigenvalue_min > 0.05 && m.condition.eigenvalue_max < 1.95,
+            "{robot}: {:?}",
+            m.condition
+        );
         assert_eq!(s.status, "ok", "{robot}");
         assert!(s.warnings.is_empty(), "{robot}: {:?}", s.warnings);
     }

@@ -154,6 +154,36 @@ impl Sensors {
         self.bias.fill(0.0);
     }
 
+    /// Start on an arm already moving at (q, v), sampled every `dt`: the history holds the
+    /// encoder readings of q − v·dt and q − 2v·dt, so that the next measurement, of the arm at q,
+    /// has velocity v (to the encoder's resolution) and acceleration about 0, instead of taking
+    /// the arm to have been at rest.
+    /// For a bumpless start of a controller on a running robot (with the measured torque as
+    /// the first τ₀). Reseeds the noise as [`Sensors::reset`] does.
+    pub fn start_moving(&mut self, q: &[f64], v: &[f64], dt: f64) -> SimResult<()> {
+        let n = self.q1.len();
+        check_vector("q", q, n)?;
+        check_vector("v", v, n)?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(SimError::Setting {
+                field: "dt",
+                value: format!("{dt}"),
+                reason: "must be positive and finite",
+            });
+        }
+        self.reset();
+        for i in 0..n {
+            let step = self.settings.quantization[i];
+            let read = |x: f64| if step > 0.0 { (x / step).round() * step } else { x };
+            self.q1[i] = read(q[i] - v[i] * dt);
+            self.q2[i] = read(q[i] - 2.0 * v[i] * dt);
+            self.meas.v[i] = v[i];
+            self.meas.a[i] = 0.0;
+        }
+        self.samples = 2;
+        Ok(())
+    }
+
     /// Encoder bias of joint `i` from the next sample on (rad or m; 0 = none). Out-of-range
     /// joints are ignored.
     pub fn set_bias(&mut self, i: usize, bias: f64) {

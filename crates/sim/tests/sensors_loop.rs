@@ -319,3 +319,23 @@ fn exact_differentiation_delivers_the_plants_own_velocity_and_acceleration() {
     assert_eq!(status, LoopStatus::Ok);
     assert!(worst_a < 0.25, "exact q̈ far from the true state's: {worst_a}");
 }
+
+#[test]
+fn sensors_started_on_a_moving_arm_measure_its_velocity_at_once() {
+    let dt = 1e-3;
+    let mut s = tdectl_sim::Sensors::new(tdectl_sim::SensorSettings::dissertation(3), 3).unwrap();
+    let (q, v) = ([0.3, -0.2, 0.5], [0.8, -0.4, 0.1]);
+    s.start_moving(&q, &v, dt).unwrap();
+    // The first measurement, of the arm at q itself.
+    let m = s.measure(0.0, &q, &[1.0, 2.0, 3.0], dt).unwrap();
+    let res = 1.25e-3_f64.to_radians();
+    for i in 0..3 {
+        // One count of error on each of two readings, over dt.
+        assert!((m.v[i] - v[i]).abs() <= 2.0 * res / dt + 1e-12, "joint {i}: v {} vs {}", m.v[i], v[i]);
+        assert!(m.a[i].abs() <= 4.0 * res / (dt * dt), "joint {i}: a {}", m.a[i]);
+    }
+    // A fresh sensor would have seen the arm at rest.
+    let mut fresh = tdectl_sim::Sensors::new(tdectl_sim::SensorSettings::dissertation(3), 3).unwrap();
+    assert_eq!(fresh.measure(0.0, &q, &[0.0; 3], dt).unwrap().v.as_slice(), &[0.0; 3]);
+    assert!(s.start_moving(&q[..2], &v, dt).is_err() && s.start_moving(&q, &v, 0.0).is_err());
+}
