@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""docs/figures/mujoco-vs-tdectl.png: one run on tdectl's plant and on MuJoCo (docs/python-mujoco.md).
+"""docs/img/mujoco-vs-tdectl.png: one run on tdectl's plant and on MuJoCo (docs/python-mujoco.md).
 
     PYTHONPATH=python target/pyvenv/bin/python tools/mujoco_figure.py   (matplotlib in the venv)
 
@@ -19,7 +19,7 @@ import numpy as np
 import tdectl
 import tdectl.mujoco as tm
 
-OUT = "docs/figures/mujoco-vs-tdectl.png"
+OUT = "docs/img/mujoco-vs-tdectl.png"
 
 
 def main():
