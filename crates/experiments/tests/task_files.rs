@@ -366,7 +366,8 @@ fn the_example_hierarchies_run_clean_with_the_suggested_m_bar() {
         let text = std::fs::read_to_string(dir.join("himpc-tasks.toml")).unwrap();
         let text: String =
             text.lines().filter(|l| !l.starts_with("m_bar =")).map(|l| format!("{l}\n")).collect();
-        let scenario = parse_scenario(&text, &[], "himpc-tasks.toml").unwrap();
+        // The first 5 s (half a posture period, a turn of the TCP circle) keep the test short.
+        let scenario = parse_scenario(&text, &["duration=5".to_string()], "himpc-tasks.toml").unwrap();
         let loaded = LoadedScenario { scenario, name: format!("{robot}-suggested"), base_dir: dir };
         let s = run_scenario_unwritten(&loaded).unwrap();
         let m = s.m_bar_suggested.as_ref().expect("the suggestion is stated");
