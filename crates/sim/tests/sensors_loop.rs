@@ -329,9 +329,9 @@ fn sensors_started_on_a_moving_arm_measure_its_velocity_at_once() {
     // The first measurement, of the arm at q itself.
     let m = s.measure(0.0, &q, &[1.0, 2.0, 3.0], dt).unwrap();
     let res = 1.25e-3_f64.to_radians();
-    for i in 0..3 {
+    for (i, vi) in v.iter().enumerate() {
         // One count of error on each of two readings, over dt.
-        assert!((m.v[i] - v[i]).abs() <= 2.0 * res / dt + 1e-12, "joint {i}: v {} vs {}", m.v[i], v[i]);
+        assert!((m.v[i] - vi).abs() <= 2.0 * res / dt + 1e-12, "joint {i}: v {} vs {vi}", m.v[i]);
         assert!(m.a[i].abs() <= 4.0 * res / (dt * dt), "joint {i}: a {}", m.a[i]);
     }
     // A fresh sensor would have seen the arm at rest.
