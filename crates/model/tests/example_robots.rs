@@ -2,7 +2,8 @@
 //! against Pinocchio: tau = RNEA, M = CRBA, h, g, qdd = ABA and the pose and Jacobian of two
 //! frames each, fixtures written by `tools/gen_example_robots.py` from the same files.
 //!
-//! Error measure: ‖x − y‖∞ / max(1, ‖y‖∞) per quantity and case, at most 1e-12.
+//! Error measure: ‖x − y‖∞ / max(1, ‖y‖∞) per quantity and case, at most 1e-12. The comparison
+//! serves the stock Panda's fixture too (`panda.rs`).
 
 use nalgebra::DMatrix;
 use serde::Deserialize;
@@ -68,7 +69,7 @@ fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
 }
 
 /// The worst error of each quantity over the fixture's cases, with its name.
-fn compare(fixture: &str, urdf: &str) -> Vec<(&'static str, f64)> {
+pub(crate) fn compare(fixture: &str, urdf: &str) -> Vec<(&'static str, f64)> {
     let path = repo_root().join("crates/model/tests/fixtures").join(fixture);
     let fx: Fixture = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     assert_eq!(fx.urdf, urdf, "{fixture} is not from {urdf}");
@@ -112,7 +113,8 @@ fn compare(fixture: &str, urdf: &str) -> Vec<(&'static str, f64)> {
     out
 }
 
-fn assert_agrees(fixture: &str, urdf: &str) {
+/// Every quantity of the Pinocchio fixture `fixture` (written from `urdf`) within the tolerance.
+pub(crate) fn assert_agrees(fixture: &str, urdf: &str) {
     for (n, e) in compare(fixture, urdf) {
         assert!(e <= TOL, "{fixture}: {n} differs from Pinocchio by {e:e} (tolerance {TOL:e})");
     }

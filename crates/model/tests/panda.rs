@@ -4,50 +4,8 @@
 //!
 //! Error measure: ‖x − y‖∞ / max(1, ‖y‖∞) per quantity and case, at most 1e-12.
 
-use nalgebra::DMatrix;
-use serde::Deserialize;
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use tdectl_model::*;
-
-const TOL: f64 = 1e-12;
-
-#[derive(Deserialize)]
-struct Pose {
-    translation: Vec<f64>,
-    rotation: Vec<Vec<f64>>,
-}
-
-#[derive(Deserialize)]
-struct FrameCase {
-    pose: Pose,
-    jacobian: Vec<Vec<f64>>,
-}
-
-#[derive(Deserialize)]
-struct Case {
-    q: Vec<f64>,
-    v: Vec<f64>,
-    a: Vec<f64>,
-    tau_in: Vec<f64>,
-    tau: Vec<f64>,
-    #[serde(rename = "M")]
-    m: Vec<Vec<f64>>,
-    h: Vec<f64>,
-    g: Vec<f64>,
-    qdd: Vec<f64>,
-    frames: BTreeMap<String, FrameCase>,
-}
-
-#[derive(Deserialize)]
-struct Fixture {
-    urdf: String,
-    gravity: Vec<f64>,
-    lock: BTreeMap<String, f64>,
-    joint_names: Vec<String>,
-    frames: Vec<String>,
-    cases: Vec<Case>,
-}
 
 fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -55,20 +13,6 @@ fn repo_root() -> PathBuf {
 
 fn panda_path() -> PathBuf {
     repo_root().join("crates/model/tests/data/panda/panda.urdf")
-}
-
-fn rel_err(x: &[f64], y: &[f64]) -> f64 {
-    assert_eq!(x.len(), y.len());
-    let diff = x.iter().zip(y).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    diff / y.iter().fold(1.0f64, |m, b| m.max(b.abs()))
-}
-
-fn flat(rows: &[Vec<f64>]) -> Vec<f64> {
-    rows.iter().flatten().copied().collect()
-}
-
-fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
-    m.transpose().as_slice().to_vec()
 }
 
 fn parsed() -> urdf::UrdfRobot {
@@ -89,46 +33,7 @@ fn stock_panda_loads_with_its_mimic_finger_fixed() {
 
 #[test]
 fn locked_panda_matches_pinocchio_reduced_model() {
-    let path = repo_root().join("crates/model/tests/fixtures/panda_locked.json");
-    let fx: Fixture = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    let robot = urdf::parse(&std::fs::read_to_string(repo_root().join(&fx.urdf)).unwrap()).unwrap();
-    let locks: Vec<(&str, f64)> = fx.lock.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-    let mut model = Model::from_urdf_locked(&robot, &locks).unwrap();
-    assert_eq!(model.joint_names().collect::<Vec<_>>(), fx.joint_names);
-    model.set_gravity(nalgebra::Vector3::from_column_slice(&fx.gravity)).unwrap();
-    let frames: Vec<FrameId> = fx.frames.iter().map(|f| model.frame_id(f).unwrap()).collect();
-    let mut data = Data::new(&model);
-    let names = ["tau", "M", "h", "g", "qdd", "translation", "rotation", "jacobian"];
-    let mut worst = [0.0f64; 8];
-    for case in &fx.cases {
-        let mut errs = vec![
-            rel_err(rnea(&model, &mut data, &case.q, &case.v, &case.a).unwrap().as_slice(), &case.tau),
-            rel_err(&row_major(crba(&model, &mut data, &case.q).unwrap()), &flat(&case.m)),
-            rel_err(nonlinear_effects(&model, &mut data, &case.q, &case.v).unwrap().as_slice(), &case.h),
-            rel_err(gravity_torque(&model, &mut data, &case.q).unwrap().as_slice(), &case.g),
-            rel_err(aba(&model, &mut data, &case.q, &case.v, &case.tau_in).unwrap().as_slice(), &case.qdd),
-        ];
-        let (mut t, mut r, mut j) = (0.0f64, 0.0f64, 0.0f64);
-        for (name, &frame) in fx.frames.iter().zip(&frames) {
-            let want = &case.frames[name];
-            forward_kinematics(&model, &mut data, &case.q).unwrap();
-            let p = frame_placement(&model, &data, frame).unwrap();
-            t = t.max(rel_err(p.translation.as_slice(), &want.pose.translation));
-            r = r.max(rel_err(p.rotation.transpose().as_slice(), &flat(&want.pose.rotation)));
-            let jac = frame_jacobian(&model, &mut data, &case.q, frame).unwrap();
-            j = j.max(rel_err(jac.transpose().as_slice(), &flat(&want.jacobian)));
-        }
-        errs.extend([t, r, j]);
-        for (w, e) in worst.iter_mut().zip(errs) {
-            *w = w.max(e);
-        }
-    }
-    let report: Vec<String> = names.iter().zip(worst).map(|(n, e)| format!("{n}={e:.1e}")).collect();
-    eprintln!("panda_locked ({} cases): {}", fx.cases.len(), report.join(" "));
-    for (n, e) in names.iter().zip(worst) {
-        assert!(e <= TOL, "panda_locked: {n} differs from Pinocchio by {e:e} (tolerance {TOL:e})");
-    }
-    assert!(fx.cases.len() >= 20);
+    crate::example_robots::assert_agrees("panda_locked.json", "crates/model/tests/data/panda/panda.urdf");
 }
 
 #[test]
