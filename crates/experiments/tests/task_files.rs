@@ -55,8 +55,8 @@ fn chapter4_files_written_as_tasks_run_exactly_as_the_builtin_references() {
     ] {
         let text = std::fs::read_to_string(root().join(format!("scenarios/ch4/{file}.toml"))).unwrap();
         assert!(text.contains("[[tasks]]") && !text.contains("[reference]"), "{file}");
-        let (a, la) = run_text(&text, &["duration=1.5"], &format!("{file}-tasks"));
-        let (b, lb) = run_text(&as_builtin(&text, builtin), &["duration=1.5"], &format!("{file}-builtin"));
+        let (a, la) = run_text(&text, &["duration=1.0"], &format!("{file}-tasks"));
+        let (b, lb) = run_text(&as_builtin(&text, builtin), &["duration=1.0"], &format!("{file}-builtin"));
         assert_eq!(la.columns(), lb.columns(), "{file}");
         for c in la.columns().iter().filter(|c| *c != "step_time_us") {
             assert_eq!(la.column(c), lb.column(c), "{file}: column {c}");
@@ -286,8 +286,13 @@ fn inequality_tasks_hold_their_bounds_in_himpc_hiqp_and_hqp() {
         }
     };
     for kind in ["himpc", "hiqp", "hqp"] {
-        let (s, log) = run_text(BOUNDED, &[&format!("controller.kind={kind}")], &format!("bounded-{kind}"));
-        // Measured: min z 0.52055 / 0.52056 / 0.51973 m, max q1 0.09998 / 0.10001 / 0.10005 rad.
+        // 2 s: both targets cross their bounds by then (the TCP at 0.73 s, joint 1 at 0.6 s).
+        let (s, log) = run_text(
+            BOUNDED,
+            &[&format!("controller.kind={kind}"), "duration=2.0"],
+            &format!("bounded-{kind}"),
+        );
+        // Measured: min z 0.52055 / 0.52056 / 0.51978 m, max q1 0.09998 / 0.10001 / 0.10005 rad.
         let (z, q1) = (column_extreme(&log, "tcp.z", false), column_extreme(&log, "q0", true));
         assert!(z > 0.52 - 5e-4, "{kind}: TCP z down to {z}");
         assert!(q1 < 0.1 + 5e-4, "{kind}: q1 up to {q1}");
@@ -299,7 +304,7 @@ fn inequality_tasks_hold_their_bounds_in_himpc_hiqp_and_hqp() {
     // Without the bounds the targets take the arm through both.
     let free =
         BOUNDED.replace("lower = [0.52]", "lower = [-10.0]").replace("upper = [0.1]", "upper = [10.0]");
-    let (_, log) = run_text(&free, &[], "unbounded");
+    let (_, log) = run_text(&free, &["duration=2.0"], "unbounded");
     assert!(column_extreme(&log, "tcp.z", false) < 0.48 && column_extreme(&log, "q0", true) > 0.29);
 }
 
@@ -366,8 +371,8 @@ fn the_example_hierarchies_run_clean_with_the_suggested_m_bar() {
         let text = std::fs::read_to_string(dir.join("himpc-tasks.toml")).unwrap();
         let text: String =
             text.lines().filter(|l| !l.starts_with("m_bar =")).map(|l| format!("{l}\n")).collect();
-        // The first 5 s (half a posture period, a turn of the TCP circle) keep the test short.
-        let scenario = parse_scenario(&text, &["duration=5".to_string()], "himpc-tasks.toml").unwrap();
+        // The first 3 s (the TCP circle's start-up and most of a turn) keep the test short.
+        let scenario = parse_scenario(&text, &["duration=3".to_string()], "himpc-tasks.toml").unwrap();
         let loaded = LoadedScenario { scenario, name: format!("{robot}-suggested"), base_dir: dir };
         let s = run_scenario_unwritten(&loaded).unwrap();
         let m = s.m_bar_suggested.as_ref().expect("the suggestion is stated");

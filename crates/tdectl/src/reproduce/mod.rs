@@ -38,7 +38,7 @@ pub struct Args {
     /// when the report is complete if it is a previous report; anything else there is refused.
     #[arg(long, default_value = "report")]
     out: PathBuf,
-    /// Shortened runs (2 s each) for smoke tests; every page says so.
+    /// Shortened runs (1 s each) for smoke tests; every page says so.
     #[arg(long)]
     quick: bool,
     /// Only these experiment ids (repeatable); see --list.
@@ -351,7 +351,7 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
         return Err(CliError::input("--jobs 0: need at least one"));
     }
     let data = Data::load()?;
-    let overrides: Vec<String> = if args.quick { vec!["duration=2.0".into()] } else { vec![] };
+    let overrides: Vec<String> = if args.quick { vec!["duration=1.0".into()] } else { vec![] };
     let jobs = batch_jobs(&selected, &overrides);
     let loaded = batch::check(&jobs)?;
     // The report is written beside its target and swapped in when complete; a target that is not a
@@ -365,7 +365,7 @@ pub fn run(args: &Args) -> Result<crate::Outcome, CliError> {
         "reproduce: {} experiments, {} runs{}",
         selected.len(),
         jobs.len(),
-        if args.quick { " (quick: 2 s each)" } else { "" }
+        if args.quick { " (quick: 1 s each)" } else { "" }
     );
     let done = batch::run(&jobs, loaded, &out.join("runs"), args.jobs, true, true)?;
     let img = out.join("img");

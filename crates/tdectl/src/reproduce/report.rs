@@ -330,7 +330,7 @@ const CLAIMS_RULE: &str = "A claim's verdict is computed from the verdicts of th
 pub(super) fn write_md(sections: &[Section], claims: &[ClaimResult], quick: bool, stats: &str) -> String {
     let mut m = String::from("# tdectl: the dissertation's experiments in simulation\n\n");
     if quick {
-        m += "> **Quick mode**: every run shortened to 2 s (a smoke test). The numbers and verdicts below are not the reproduction.\n\n";
+        m += "> **Quick mode**: every run shortened to 1 s (a smoke test). The numbers and verdicts below are not the reproduction.\n\n";
     }
     if !claims.is_empty() {
         m += "<a id=\"what-holds\"></a>\n\n## What holds: the dissertation's headline claims\n\n";
@@ -365,7 +365,7 @@ pub(super) fn write_md(sections: &[Section], claims: &[ClaimResult], quick: bool
     for s in sections {
         let _ = write!(m, "<a id=\"{}\"></a>\n\n## {} — {} ({})\n\n", s.id, s.id, s.title, s.source);
         if quick {
-            m += "> Quick mode: 2 s runs.\n\n";
+            m += "> Quick mode: 1 s runs.\n\n";
         }
         if let Some(c) = &s.claim {
             let _ = write!(m, "*Dissertation:* {c}\n\n");
@@ -439,7 +439,7 @@ pub(super) fn write_html(
     );
     h += "<h1>tdectl: the dissertation's experiments in simulation</h1>\n";
     if quick {
-        h += "<p class=\"quick\"><b>Quick mode</b>: every run shortened to 2 s (a smoke test). The numbers and verdicts below are not the reproduction.</p>\n";
+        h += "<p class=\"quick\"><b>Quick mode</b>: every run shortened to 1 s (a smoke test). The numbers and verdicts below are not the reproduction.</p>\n";
     }
     if page == Page::Index && !claims.is_empty() {
         h += "<h2 id=\"what-holds\">What holds: the dissertation's headline claims</h2>\n";
@@ -502,7 +502,7 @@ pub(super) fn write_html(
             html_escape(&s.source)
         );
         if quick {
-            h += "<p class=\"quick\">Quick mode: 2 s runs.</p>\n";
+            h += "<p class=\"quick\">Quick mode: 1 s runs.</p>\n";
         }
         if let Some(c) = &s.claim {
             let _ = write!(h, "<p><i>Dissertation:</i> {}</p>\n", html_escape(c));
