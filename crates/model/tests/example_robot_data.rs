@@ -4,10 +4,10 @@
 //! M(q), RNEA, h, g and forward dynamics agree with Pinocchio
 //! (tools/gen_example_robot_data_fixtures.py, crates/model/tests/fixtures/erd_*.json).
 
-use nalgebra::DMatrix;
 use serde::Deserialize;
-use std::path::PathBuf;
 use tdectl_model::*;
+
+use crate::pinocchio_fixtures::{rel_err, repo_root, row_major};
 
 const TOL: f64 = 1e-12;
 
@@ -31,20 +31,6 @@ struct Fixture {
     gravity: Vec<f64>,
     joint_names: Vec<String>,
     cases: Vec<Case>,
-}
-
-fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn rel_err(x: &[f64], y: &[f64]) -> f64 {
-    assert_eq!(x.len(), y.len());
-    let diff = x.iter().zip(y).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    diff / y.iter().fold(1.0f64, |m, b| m.max(b.abs()))
-}
-
-fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
-    m.transpose().as_slice().to_vec()
 }
 
 /// Loads the fixture's robot, checks the warnings name `warned` (link, check) and nothing else,

@@ -5,11 +5,11 @@
 //! Error measure: ‖x − y‖∞ / max(1, ‖y‖∞) per quantity and case, at most 1e-12. The comparison
 //! serves the stock Panda's fixture too (`panda.rs`).
 
-use nalgebra::DMatrix;
 use serde::Deserialize;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 use tdectl_model::*;
+
+use crate::pinocchio_fixtures::{flat, rel_err, repo_root, row_major};
 
 const TOL: f64 = 1e-12;
 
@@ -48,24 +48,6 @@ struct Fixture {
     joint_names: Vec<String>,
     frames: Vec<String>,
     cases: Vec<Case>,
-}
-
-fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn rel_err(x: &[f64], y: &[f64]) -> f64 {
-    assert_eq!(x.len(), y.len());
-    let diff = x.iter().zip(y).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    diff / y.iter().fold(1.0f64, |m, b| m.max(b.abs()))
-}
-
-fn flat(rows: &[Vec<f64>]) -> Vec<f64> {
-    rows.iter().flatten().copied().collect()
-}
-
-fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
-    m.transpose().as_slice().to_vec()
 }
 
 /// The worst error of each quantity over the fixture's cases, with its name.

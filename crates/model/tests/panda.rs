@@ -7,9 +7,7 @@
 use std::path::PathBuf;
 use tdectl_model::*;
 
-fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use crate::pinocchio_fixtures::repo_root;
 
 fn panda_path() -> PathBuf {
     repo_root().join("crates/model/tests/data/panda/panda.urdf")

@@ -53,22 +53,27 @@ struct Fixture {
     cases: Vec<Case>,
 }
 
-fn repo_root() -> PathBuf {
+/// The repository root (fixtures name their URDF relative to it). Shared by the model crate's
+/// fixture tests.
+pub(crate) fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-fn rel_err(x: &[f64], y: &[f64]) -> f64 {
+/// ‖x − y‖∞ / max(1, ‖y‖∞), y the reference.
+pub(crate) fn rel_err(x: &[f64], y: &[f64]) -> f64 {
     assert_eq!(x.len(), y.len());
     let diff = x.iter().zip(y).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
     let scale = y.iter().fold(1.0f64, |m, b| m.max(b.abs()));
     diff / scale
 }
 
-fn flat(rows: &[Vec<f64>]) -> Vec<f64> {
+/// A fixture's matrix (rows) as one row-major vector.
+pub(crate) fn flat(rows: &[Vec<f64>]) -> Vec<f64> {
     rows.iter().flatten().copied().collect()
 }
 
-fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+/// A matrix as one row-major vector.
+pub(crate) fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
     m.transpose().as_slice().to_vec()
 }
 
