@@ -483,12 +483,9 @@ fn expand(s: &Scenario, model: &Model, base: &Path) -> ExperimentResult<Vec<Expa
                     pos.push(p);
                     rot.push(r);
                 }
-                push(
-                    format!("{}_position", e.name),
-                    TaskKind::Position { frame: frame.clone(), axes: vec![0, 1, 2] },
-                    pos,
-                )?;
-                push(format!("{}_orientation", e.name), TaskKind::Orientation { frame }, rot)?;
+                let [position, orientation] = pose_names(&e.name);
+                push(position, TaskKind::Position { frame: frame.clone(), axes: vec![0, 1, 2] }, pos)?;
+                push(orientation, TaskKind::Orientation { frame }, rot)?;
             }
             other => {
                 return Err(bad(
@@ -525,23 +522,34 @@ pub(crate) struct TaskGains {
     pub(crate) weight: Option<f64>,
 }
 
-/// Per task in the reference's order (a pose is two tasks).
-pub(crate) type FileGains = Vec<TaskGains>;
+/// The names a `[[tasks]]` entry gives the reference's tasks: its own, or for a pose its position
+/// and orientation parts.
+fn reference_names(e: &TaskEntry) -> Vec<String> {
+    if e.kind == "pose" {
+        pose_names(&e.name).to_vec()
+    } else {
+        vec![e.name.clone()]
+    }
+}
 
-/// The `[[tasks]]` gains and weights in the order of the reference's tasks (`None` when the
-/// scenario has no `[[tasks]]`).
-pub(crate) fn file_gains(s: &Scenario) -> Option<FileGains> {
+/// A pose task's two reference tasks: its position and its orientation.
+fn pose_names(name: &str) -> [String; 2] {
+    [format!("{name}_position"), format!("{name}_orientation")]
+}
+
+/// The `[[tasks]]` gains and weights by the name of the reference task they belong to (`None`
+/// when the scenario has no `[[tasks]]`).
+pub(crate) fn file_gains(s: &Scenario) -> Option<std::collections::BTreeMap<String, TaskGains>> {
     if s.tasks.is_empty() {
         return None;
     }
-    let mut rows: Vec<(usize, TaskGains)> = Vec::new();
+    let mut out = std::collections::BTreeMap::new();
     for e in s.tasks.iter().filter(|e| !e.is_inequality()) {
-        let copies = if e.kind == "pose" { 2 } else { 1 };
-        let g = TaskGains { kp: e.kp, kv: e.kv, weight: e.weight };
-        rows.extend(std::iter::repeat((e.level, g)).take(copies));
+        for name in reference_names(e) {
+            out.insert(name, TaskGains { kp: e.kp, kv: e.kv, weight: e.weight });
+        }
     }
-    rows.sort_by_key(|r| r.0); // stable, as the reference's tasks
-    Some(rows.into_iter().map(|r| r.1).collect())
+    Some(out)
 }
 
 /// τ_b of an inequality task's look-ahead x + τ_b ẋ when the file gives none, s: the approach

@@ -426,7 +426,9 @@ fn task_gains_and_weights(
         });
     }
     let default = |i: usize, first: f64, rest: f64| if i == 0 { first } else { rest };
-    let file = crate::tasks::file_gains(scenario).filter(|g| g.len() == k);
+    // The file's gains of each of the reference's tasks, matched by name.
+    let file: Option<Vec<crate::tasks::TaskGains>> = crate::tasks::file_gains(scenario)
+        .and_then(|g| template.tasks.iter().map(|t| g.get(&t.name).copied()).collect());
     let Some(file) = file else {
         let kp = match stiffness {
             Some(v) => v.expand("controller.stiffness", k)?,
