@@ -45,6 +45,17 @@ fn copy_into(field: &str, dst: &mut DVector<f64>, a: &PyReadonlyArray1<'_, f64>)
     Ok(())
 }
 
+/// A rows × cols numpy array of `at(i, j)`.
+fn matrix<'py>(
+    py: Python<'py>,
+    rows: usize,
+    cols: usize,
+    at: impl Fn(usize, usize) -> f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let r: Vec<Vec<f64>> = (0..rows).map(|i| (0..cols).map(|j| at(i, j)).collect()).collect();
+    PyArray2::from_vec2(py, &r).map_err(value_error)
+}
+
 fn to_vec(a: &PyReadonlyArray1<'_, f64>) -> Vec<f64> {
     a.as_array().iter().copied().collect()
 }
@@ -145,8 +156,7 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = self.check("q", &q)?;
         let m = tdectl_model::crba(&self.model, &mut self.data, &q).map_err(value_error)?;
-        let rows: Vec<Vec<f64>> = (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect();
-        PyArray2::from_vec2(py, &rows).map_err(value_error)
+        matrix(py, m.nrows(), m.ncols(), |i, j| m[(i, j)])
     }
 
     /// h(q, q̇) = C(q, q̇)q̇ + g(q).
@@ -196,8 +206,7 @@ impl Model {
         let id = self.frame(frame)?;
         tdectl_model::forward_kinematics(&self.model, &mut self.data, &q).map_err(value_error)?;
         let p = tdectl_model::frame_placement(&self.model, &self.data, id).map_err(value_error)?;
-        let r: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| p.rotation[(i, j)]).collect()).collect();
-        Ok((p.translation.as_slice().to_pyarray(py), PyArray2::from_vec2(py, &r).map_err(value_error)?))
+        Ok((p.translation.as_slice().to_pyarray(py), matrix(py, 3, 3, |i, j| p.rotation[(i, j)])?))
     }
 
     /// The frame Jacobian at q (6 × n: linear velocity of the origin, then angular velocity, both
@@ -211,8 +220,7 @@ impl Model {
         let q = self.check("q", &q)?;
         let id = self.frame(frame)?;
         let j = tdectl_model::frame_jacobian(&self.model, &mut self.data, &q, id).map_err(value_error)?;
-        let rows: Vec<Vec<f64>> = (0..6).map(|i| j.row(i).iter().copied().collect()).collect();
-        PyArray2::from_vec2(py, &rows).map_err(value_error)
+        matrix(py, 6, j.ncols(), |r, c| j[(r, c)])
     }
 
     /// J̇(q, q̇)q̇ of a frame (6: linear, then angular; world axes).

@@ -935,54 +935,36 @@ sample_time = 0.001
 seed = 1
 """
 
+_FR3_AISMC = _FR3_COMMON + """
+[plant]
+substeps = 10
+friction = "urdf"
+
+[sensors]
+quantization = 2.181661564992912e-5
+differentiation = "backward_difference"
+
+[reference]
+kind = "joint_sinusoid"
+center = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+amplitude = [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]
+period = 5.0
+
+[controller]
+kind = "aismc"
+r_weight = 16.0
+"""
+
 FR3_TEMPLATES = {
     # AISMC joint tracking about the Panda examples' non-singular pose (scenarios/panda/aismc-joint.toml),
     # 0.3 rad on every joint, period 5 s; ḡ from tdectl's M̄ suggestion (no g_bar given); R = 16 I: with the
     # suggestion's M̄₇ = 5.4e-4 kg·m², R = 4 I (the Panda's) chatters on joint 7 on tdectl's plant (Δτ 69 % of 12 N·m).
-    "aismc-joint": _FR3_COMMON
-    + """
-[plant]
-substeps = 10
-friction = "urdf"
-
-[sensors]
-quantization = 2.181661564992912e-5
-differentiation = "backward_difference"
-
-[reference]
-kind = "joint_sinusoid"
-center = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
-amplitude = [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]
-period = 5.0
-
-[controller]
-kind = "aismc"
-r_weight = 16.0
-""",
+    "aismc-joint": _FR3_AISMC,
     # The same with M̄ covering the MJCF's armature, which the URDF lacks: M̄ = the suggestion
     # above + half the MJCF's armature (0.195 kg·m² on joints 1–4, 0.074 on 5–7), rounded:
     # diag(0.24, 0.38, 0.36, 0.35, 0.045, 0.049, 0.0375). Stable on MuJoCo's FR3, TDE-unstable
     # (M⁻¹M̄ beyond 2) on tdectl's plant of the URDF (docs/python-mujoco.md).
-    "aismc-joint-mjcf": _FR3_COMMON
-    + """
-[plant]
-substeps = 10
-friction = "urdf"
-
-[sensors]
-quantization = 2.181661564992912e-5
-differentiation = "backward_difference"
-
-[reference]
-kind = "joint_sinusoid"
-center = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
-amplitude = [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]
-period = 5.0
-
-[controller]
-kind = "aismc"
-r_weight = 16.0
-g_bar = [4.1667, 2.6316, 2.7778, 2.8571, 22.222, 20.408, 26.667]
+    "aismc-joint-mjcf": _FR3_AISMC + """g_bar = [4.1667, 2.6316, 2.7778, 2.8571, 22.222, 20.408, 26.667]
 """,
     # HIMPC, 3 levels (scenarios/panda/himpc-tasks.toml on the FR3): TCP circle r = 0.08 m, hold the
     # TCP orientation, joint-1 posture sinusoid 0.2 rad; M̄ from tdectl's suggestion (no m_bar given).
