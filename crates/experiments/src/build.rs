@@ -9,8 +9,7 @@ use crate::scenario::{
     DisturbanceSpec, FaultSpec, FrictionSpec, LoadedScenario, PositionLimitSpec, ReferenceSpec, ScalarOrVec,
     Scenario,
 };
-use crate::tde_tuning::{has_dissertation_m_bar, MBarSuggestion, TuningInputs, DEFAULT_NOISE_BUDGET};
-use std::cell::Cell;
+use crate::tde_tuning::{has_dissertation_m_bar, LazySuggestion, MBarSuggestion, TuningInputs};
 use std::path::{Path, PathBuf};
 use tdectl_control::task::Tasks;
 use tdectl_control::ReferenceSample;
@@ -790,15 +789,13 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
     let settings = sensor_settings(s, n, &hw)?;
     let inputs = tuning_inputs(s, &model, reference.as_ref(), &q0, &limits, &settings);
     let tde_default = tde_default(s, section, &inputs);
-    let used = Cell::new(false);
     let context = BuildContext {
         scenario: s,
         model: &model,
         limits: &limits,
         template: &template,
         tde_model: tde_model.as_ref().map(|(m, _)| m),
-        tde_default: tde_default.as_ref(),
-        tde_default_used: &used,
+        tde_default: &tde_default,
     };
     let ctrl = section.build(&context)?;
     let mut diagnostic_options = diagnostic_options(s, &hw);
@@ -812,10 +809,7 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
             None
         }
     };
-    let m_bar_suggested = match tde_default {
-        Some(Ok(suggestion)) if used.get() => Some(suggestion),
-        _ => None,
-    };
+    let m_bar_suggested = tde_default.taken();
     let diag_names = ctrl.diagnostic_names();
     let infos = task_infos(&model, &template)?;
     let cl = ClosedLoop {
@@ -891,17 +885,16 @@ fn tuning_inputs<'a>(
 }
 
 /// For a TDE controller on a robot without the dissertation's M̄: the suggestion of
-/// [`crate::tde_tuning`] (default budget, no random samples), used when the scenario gives no M̄
-/// (ḡ); the error, said when it is needed, if there is none.
-fn tde_default(
+/// [`crate::tde_tuning`], offered to an omitted M̄ (ḡ) and computed only if one is omitted; the
+/// error, said when it is needed, if there is none.
+fn tde_default<'a>(
     s: &Scenario,
     section: &dyn crate::controllers::ControllerSection,
-    inputs: &TuningInputs,
-) -> Option<Result<MBarSuggestion, String>> {
-    if section.tde_inertia_keys().is_none() || has_dissertation_m_bar(&s.robot, inputs.model.nv()) {
-        return None;
-    }
-    Some(inputs.suggest(0, DEFAULT_NOISE_BUDGET).map(|(_, _, m)| m).map_err(|e| e.to_string()))
+    inputs: &'a TuningInputs<'a>,
+) -> LazySuggestion<'a> {
+    let applies =
+        section.tde_inertia_keys().is_some() && !has_dissertation_m_bar(&s.robot, inputs.model.nv());
+    LazySuggestion::new(applies.then_some(inputs))
 }
 
 /// Build a scenario's model, reference, initial configuration, limits and sensors as a run does,
@@ -924,15 +917,13 @@ pub(crate) fn with_tuning_inputs<T>(
     let section = s.controller.section();
     let tde_model = tde_inertia_model(section, &model)?;
     let tde_default = tde_default(s, section, &inputs);
-    let used = Cell::new(false);
     let context = BuildContext {
         scenario: s,
         model: &model,
         limits: &limits,
         template: &template,
         tde_model: tde_model.as_ref().map(|(m, _)| m),
-        tde_default: tde_default.as_ref(),
-        tde_default_used: &used,
+        tde_default: &tde_default,
     };
     let own = section.tde_m_bar(&context)?;
     f(&inputs, own)

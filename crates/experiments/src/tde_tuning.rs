@@ -669,6 +669,34 @@ pub struct TdeSamplesInfo {
     pub random: usize,
 }
 
+/// The suggested M̄ for a TDE controller whose scenario gives none on a robot without the
+/// dissertation's: computed the first time a builder asks (an omitted `m_bar`/`g_bar`), never
+/// for a scenario that gives its M̄; `None` where no suggestion applies.
+pub(crate) struct LazySuggestion<'a> {
+    inputs: Option<&'a TuningInputs<'a>>,
+    cell: std::cell::OnceCell<Result<MBarSuggestion, String>>,
+}
+
+impl<'a> LazySuggestion<'a> {
+    /// Offered from `inputs`, or (`None`) not at all.
+    pub(crate) fn new(inputs: Option<&'a TuningInputs<'a>>) -> Self {
+        Self { inputs, cell: std::cell::OnceCell::new() }
+    }
+
+    /// The suggestion (the default budget, no random samples), or why there is none.
+    pub(crate) fn get(&self) -> Option<&Result<MBarSuggestion, String>> {
+        let inputs = self.inputs?;
+        Some(self.cell.get_or_init(|| {
+            inputs.suggest(0, DEFAULT_NOISE_BUDGET).map(|(_, _, m)| m).map_err(|e| e.to_string())
+        }))
+    }
+
+    /// The suggestion, if a builder took it.
+    pub(crate) fn taken(self) -> Option<MBarSuggestion> {
+        self.cell.into_inner().and_then(Result::ok)
+    }
+}
+
 /// The inputs of the tuning a scenario gives (built and checked as for a run).
 pub(crate) struct TuningInputs<'a> {
     pub(crate) model: &'a Model,

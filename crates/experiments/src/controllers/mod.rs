@@ -45,10 +45,8 @@ pub struct BuildContext<'a> {
     pub tde_model: Option<&'a Model>,
     /// On a robot without the dissertation's M̄ (not planar3, planar3_vertical or iiwa14 with
     /// their joint counts), for a TDE controller: the suggested M̄ of [`crate::tde_tuning`] that
-    /// an omitted `m_bar`/`g_bar` takes, or why there is none.
-    pub tde_default: Option<&'a Result<crate::tde_tuning::MBarSuggestion, String>>,
-    /// Set when a builder took [`BuildContext::tde_default`] (the summary then names it).
-    pub tde_default_used: &'a std::cell::Cell<bool>,
+    /// an omitted `m_bar`/`g_bar` takes (computed then), or why there is none.
+    pub(crate) tde_default: &'a crate::tde_tuning::LazySuggestion<'a>,
 }
 
 impl BuildContext<'_> {
@@ -73,12 +71,9 @@ impl BuildContext<'_> {
     /// The suggested M̄ when there is one (marked as used), an error naming `key` when it could
     /// not be found.
     fn suggested(&self, key: &str) -> ExperimentResult<Option<Vec<f64>>> {
-        match self.tde_default {
+        match self.tde_default.get() {
             None => Ok(None),
-            Some(Ok(s)) => {
-                self.tde_default_used.set(true);
-                Ok(Some(s.m_bar.clone()))
-            }
+            Some(Ok(s)) => Ok(Some(s.m_bar.clone())),
             Some(Err(why)) => Err(ExperimentError::Scenario {
                 key: key.into(),
                 value: "(missing)".into(),
