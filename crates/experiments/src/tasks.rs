@@ -509,6 +509,14 @@ pub(crate) fn task_reference(
 ) -> ExperimentResult<Box<dyn Reference>> {
     let tasks = expand(s, model, base)?;
     let defs: Vec<TaskDefinition> = tasks.into_iter().map(|t| t.def).collect();
+    if defs.is_empty() {
+        let bounds: Vec<&str> = s.tasks.iter().map(|t| t.name.as_str()).collect();
+        return Err(bad(
+            "tasks".into(),
+            bounds,
+            "only inequality tasks (lower / upper): a hierarchy needs at least one task with a target",
+        ));
+    }
     let reference = TaskReference::new(model, q0, &defs)?;
     check_targets(&reference, model, s.duration, s.sample_time)?;
     Ok(Box::new(reference))

@@ -315,7 +315,10 @@ fn bad_inequality_tasks_are_named() {
             .replace("kind = \"himpc\"", &format!("kind = \"{kind}\""))
             .replace("lower = [0.52]", &format!("lower = [0.52]\n{extra}"))
     };
-    let cases: [(String, &[&str]); 5] = [
+    let only_bounds = BOUNDED.split("[[tasks]]").next().unwrap().to_string()
+        + "[[tasks]]\nname = \"floor\"\nkind = \"position\"\nframe = \"tcp\"\naxes = [\"z\"]\nlevel = 1\nlower = [0.52]\n";
+    let cases: [(String, &[&str]); 6] = [
+        (only_bounds, &["tasks", "floor", "at least one task with a target"]),
         (with("", "osf"), &["tasks.floor", "osf takes no inequality tasks"]),
         (with("lookahead = -1.0", "himpc"), &["lookahead", "-1"]),
         (with("kp = 10.0", "himpc"), &["tasks[0].kp", "no target or gains"]),
