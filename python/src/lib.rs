@@ -816,12 +816,69 @@ fn run<'py>(
     Ok((json, cols, arr))
 }
 
+/// Drive a scenario on a Franka robot at `host` (`tdectl drive`), writing its outputs into `out`,
+/// the GIL released: the summary as JSON text. Bad input is ValueError; the robot, the
+/// connection or a refused start are RuntimeError. A run that failed on the robot (watchdog, a
+/// reflex, a protocol error) returns its summary with that status.
+#[pyfunction]
+#[pyo3(signature = (path, host, out, set=None, plots=false, state_timeout_ms=None, start_tolerance=None, rest_velocity=None, torque_rate=None, ramp_time=None, max_missed_commands=None, velocity=None, recover=false))]
+#[allow(clippy::too_many_arguments)]
+fn drive(
+    py: Python<'_>,
+    path: &str,
+    host: &str,
+    out: &str,
+    set: Option<&Bound<'_, PyDict>>,
+    plots: bool,
+    state_timeout_ms: Option<f64>,
+    start_tolerance: Option<f64>,
+    rest_velocity: Option<f64>,
+    torque_rate: Option<f64>,
+    ramp_time: Option<f64>,
+    max_missed_commands: Option<usize>,
+    velocity: Option<&str>,
+    recover: bool,
+) -> PyResult<String> {
+    use tdectl_experiments::{DriveOptions, DriveSettings, VelocitySource};
+    let l = loaded(Some(path), None, None, overrides(set)?)?;
+    let d = DriveSettings::default();
+    let velocity = match velocity {
+        None | Some("robot") => VelocitySource::Robot,
+        Some("difference") => VelocitySource::Difference,
+        Some(v) => {
+            return Err(PyValueError::new_err(format!(
+                "velocity = {v:?}: must be \"robot\" or \"difference\""
+            )))
+        }
+    };
+    let settings = DriveSettings {
+        state_timeout_ms: state_timeout_ms.unwrap_or(d.state_timeout_ms),
+        start_tolerance: start_tolerance.unwrap_or(d.start_tolerance),
+        rest_velocity: rest_velocity.unwrap_or(d.rest_velocity),
+        torque_rate: torque_rate.unwrap_or(d.torque_rate),
+        ramp_time: ramp_time.unwrap_or(d.ramp_time),
+        max_missed_commands: max_missed_commands.unwrap_or(d.max_missed_commands),
+        velocity,
+        recover,
+    };
+    let opts = DriveOptions { host: host.to_string(), out_dir: out.into(), plots, settings };
+    let summary = py.allow_threads(|| tdectl_experiments::drive_scenario(&l, &opts)).map_err(|e| {
+        if e.is_bad_input() {
+            PyValueError::new_err(e.to_string())
+        } else {
+            PyRuntimeError::new_err(e.to_string())
+        }
+    })?;
+    serde_json::to_string(&summary).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Model>()?;
     m.add_class::<Controller>()?;
     m.add_class::<Sensors>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(drive, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -17,7 +17,7 @@ import numpy as np
 from ._native import Controller, Model, Sensors, __version__
 from . import _native
 
-__all__ = ["Controller", "Model", "Sensors", "controller", "run", "__version__"]
+__all__ = ["Controller", "Model", "Sensors", "controller", "drive", "run", "__version__"]
 
 
 def controller(config: Mapping[str, Any], base: Optional[str] = None) -> Controller:
@@ -39,3 +39,20 @@ def run(path: "os.PathLike[str] | str", set: Optional[Mapping[str, Any]] = None)
     (the ``summary.json`` a run writes) and the log, one numpy array per ``log.csv`` column."""
     summary, columns, data = _native.run(os.fspath(path), None if set is None else dict(set))
     return json.loads(summary), {c: data[:, i].copy() for i, c in enumerate(columns)}
+
+
+def drive(
+    path: "os.PathLike[str] | str",
+    host: str,
+    out: "os.PathLike[str] | str",
+    set: Optional[Mapping[str, Any]] = None,
+    **settings: Any,
+) -> Dict[str, Any]:
+    """Drive a scenario on a Franka robot (``tdectl drive PATH --franka HOST --out OUT``) over its
+    network protocol, the GIL released (a simulator in this process, such as franky-sim, keeps
+    running). ``settings``: ``plots``, ``state_timeout_ms``, ``start_tolerance``, ``rest_velocity``,
+    ``torque_rate``, ``ramp_time``, ``max_missed_commands``, ``velocity`` ("robot" or
+    "difference"), ``recover`` (docs/hardware.md). Returns the summary (``summary.json``, with its
+    ``drive`` section); a run the robot or the watchdog ended has that status. Raises ValueError
+    on bad input and RuntimeError when the connection fails or the start is refused."""
+    return json.loads(_native.drive(os.fspath(path), host, os.fspath(out), None if set is None else dict(set), **settings))

@@ -89,3 +89,18 @@ class Sensors:
     def reset(self, q: Optional[Array] = None, v: Optional[Array] = None) -> None: ...
 
 def run(path: str, set: Optional[Mapping[str, Any]] = None) -> Tuple[str, List[str], Array]: ...
+def drive(
+    path: str,
+    host: str,
+    out: str,
+    set: Optional[Mapping[str, Any]] = None,
+    plots: bool = False,
+    state_timeout_ms: Optional[float] = None,
+    start_tolerance: Optional[float] = None,
+    rest_velocity: Optional[float] = None,
+    torque_rate: Optional[float] = None,
+    ramp_time: Optional[float] = None,
+    max_missed_commands: Optional[int] = None,
+    velocity: Optional[str] = None,
+    recover: bool = False,
+) -> str: ...

@@ -31,6 +31,16 @@ pub enum ExperimentError {
         /// Why it is rejected.
         reason: String,
     },
+    /// A command-line option with a value outside its domain.
+    #[error("option {key} = {value}: {reason}")]
+    Option {
+        /// The option, e.g. `--ramp-time`.
+        key: String,
+        /// Its value.
+        value: String,
+        /// Why it is rejected.
+        reason: String,
+    },
     /// The robot model rejected something.
     #[error(transparent)]
     Model(#[from] tdectl_model::ModelError),
@@ -58,13 +68,19 @@ pub enum ExperimentError {
     /// protected) or cannot be written.
     #[error(transparent)]
     Destination(#[from] tdectl_files::OutputError),
+    /// The robot: the connection, the protocol, or a command it refused.
+    #[error("robot: {0}")]
+    Robot(#[from] tdectl_franka::FrankaError),
+    /// `drive` refused to start (the robot not at rest, not at the scenario's start, in a reflex).
+    #[error("refused to start: {0}")]
+    Refused(String),
 }
 
 impl ExperimentError {
     /// Whether the user's input caused this (exit code 2) rather than the machine (exit code 1).
     pub fn is_bad_input(&self) -> bool {
         match self {
-            ExperimentError::Output(_) => false,
+            ExperimentError::Output(_) | ExperimentError::Robot(_) | ExperimentError::Refused(_) => false,
             ExperimentError::Io { message, .. } => message.contains("No such file"),
             ExperimentError::Destination(e) => e.is_bad_input(),
             _ => true,

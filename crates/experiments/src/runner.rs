@@ -170,7 +170,7 @@ fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<(
 }
 
 /// The summary of a finished closed loop, before its health is assessed.
-fn summarize(
+pub(crate) fn summarize(
     loaded: &LoadedScenario,
     controller: String,
     rec: &mut Recorder,
@@ -220,6 +220,7 @@ fn summarize(
         limits_beyond_urdf: Vec::new(),
         m_bar_suggested: None,
         model_warnings: Vec::new(),
+        drive: None,
     }
 }
 

@@ -104,6 +104,10 @@ pub struct Summary {
     /// Pinocchio's reading of the file, and these are worth a look.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub model_warnings: Vec<String>,
+    /// On a robot (`tdectl drive`): the connection, the commands the robot did not apply, the
+    /// safety limits' work, the robot's cycle as seen here, and how the run stopped.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drive: Option<crate::drive::DriveStats>,
 }
 
 impl Summary {

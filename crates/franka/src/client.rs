@@ -288,10 +288,15 @@ impl Robot {
     pub fn poll_motion(&mut self) -> FrankaResult<Option<MoveStatus>> {
         let Some(id) = self.motion else { return Ok(None) };
         self.poll_tcp()?;
-        Ok(self.take_reply(Command::Move, id).map(|r| {
-            self.motion = None;
-            r.first().map_or(MoveStatus::Unknown(255), |&b| MoveStatus::from_u8(b))
-        }))
+        while let Some(r) = self.take_reply(Command::Move, id) {
+            let status = r.first().map_or(MoveStatus::Unknown(255), |&b| MoveStatus::from_u8(b));
+            // The start's reply, when the state showed the start first.
+            if status != MoveStatus::MotionStarted {
+                self.motion = None;
+                return Ok(Some(status));
+            }
+        }
+        Ok(None)
     }
 
     /// End the torque motion cleanly: answer each state with `tau` and `torque_command_finished`
@@ -304,8 +309,12 @@ impl Robot {
         loop {
             self.poll_tcp()?;
             if let Some(reply) = self.take_reply(Command::Move, id) {
+                let status = reply.first().map(|&b| MoveStatus::from_u8(b));
+                if status == Some(MoveStatus::MotionStarted) {
+                    continue;
+                }
                 self.motion = None;
-                return match reply.first().map(|&b| MoveStatus::from_u8(b)) {
+                return match status {
                     Some(MoveStatus::Success) => Ok(()),
                     Some(status) => Err(FrankaError::MotionEnded {
                         status,

@@ -10,6 +10,7 @@ mod bench;
 mod compare;
 mod demo;
 mod dissertation;
+mod drive;
 mod faults;
 mod impc_law;
 mod inspect;
@@ -56,6 +57,9 @@ enum Command {
     Demo(demo::Args),
     /// Run one scenario file: summary.json, log.csv and plots.
     Run(run::Args),
+    /// Run a scenario's controller on a Franka robot over its network protocol (docs/hardware.md):
+    /// summary.json, log.csv and plots as `run`'s.
+    Drive(drive::Args),
     /// Run several scenarios and parameter variations in parallel into one table.
     Sweep(sweep::Args),
     /// Time a scenario's controller per step (p50/p99/p99.9/max, QP iterations); writes nothing.
@@ -139,6 +143,7 @@ fn main() -> ExitCode {
         Command::Inspect(a) => inspect::run(&a),
         Command::Demo(a) => demo::run(&a),
         Command::Run(a) => run::run(&a),
+        Command::Drive(a) => drive::run(&a),
         Command::Sweep(a) => sweep::run(&a),
         Command::Compare(a) => compare::run(&a),
         Command::Table44(a) => table44::run(&a),

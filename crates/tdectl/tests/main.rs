@@ -5,6 +5,7 @@ mod bench_cli;
 mod cli;
 mod common;
 mod corpus;
+mod drive_cli;
 mod example_robots_cli;
 mod faults_cli;
 mod impc_law_cli;
