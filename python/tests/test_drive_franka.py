@@ -123,3 +123,20 @@ def test_bad_drive_settings_are_value_errors_naming_the_option(tmp_path):
         tdectl.drive(AISMC, "127.0.0.1", str(tmp_path / "x"), ramp_time=0.0)
     with pytest.raises(ValueError, match="velocity"):
         tdectl.drive(AISMC, "127.0.0.1", str(tmp_path / "x"), velocity="fast")
+
+
+def test_probe_connects_reports_and_disconnects():
+    import subprocess
+
+    exe = os.path.join(ROOT, "target", "debug", "tdectl")
+    with Fr3Server(initial_q=READY) as srv:
+        p = subprocess.run([exe, "drive", "--probe", "--franka", srv.host], capture_output=True, text=True, timeout=30)
+        assert p.returncode == 0, p.stderr
+        assert "research-interface version 10" in p.stdout and "mode Idle" in p.stdout, p.stdout
+        line = next(ln for ln in p.stdout.splitlines() if ln.strip().startswith("q = ["))
+        q = [float(x) for x in line.split("[")[1].split("]")[0].split(",")]
+        assert np.allclose(q, READY, atol=1e-3), line
+        # Disconnected: a second client is served at once.
+        p = subprocess.run([exe, "drive", "--probe", "--franka", srv.host], capture_output=True, text=True, timeout=30)
+        assert p.returncode == 0, p.stderr
+        assert srv.error is None
