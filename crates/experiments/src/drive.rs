@@ -11,7 +11,7 @@ use crate::error::{ExperimentError, ExperimentResult};
 use crate::health::HealthInputs;
 use crate::outputs::write_outputs;
 use crate::record::Recorder;
-use crate::runner::summarize;
+use crate::runner::{assess, summarize, BuildNotes};
 use crate::scenario::LoadedScenario;
 use crate::summary::Summary;
 use serde::Serialize;
@@ -193,29 +193,22 @@ pub fn drive_scenario(loaded: &LoadedScenario, opts: &DriveOptions) -> Experimen
     let mut summary =
         summarize(loaded, controller_name, &mut rec, status, &cl.settings, &diag_names, wall_time_s);
     let log = rec.log;
-    let (violated, warnings) = crate::health::assess(
-        &summary,
-        &HealthInputs {
-            model: &model,
-            payload_events: &cl.payload_events,
-            position_limits: &limits.0,
-            velocity_limits: &limits.1,
-            torque_limits: &limits.2,
-            m_bar: tde_m_bar.as_deref(),
-            template: &template,
-            log: &log,
-            spec: &s.health,
-        },
+    let health = HealthInputs {
+        model: &model,
+        payload_events: &cl.payload_events,
+        position_limits: &limits.0,
+        velocity_limits: &limits.1,
+        torque_limits: &limits.2,
+        m_bar: tde_m_bar.as_deref(),
+        template: &template,
+        log: &log,
+        spec: &s.health,
+    };
+    assess(
+        &mut summary,
+        &health,
+        BuildNotes { diagnostic_options, limits_beyond_urdf, m_bar_suggested, model_warnings },
     );
-    if let Some(detail) = violated.filter(|_| summary.status == "ok") {
-        summary.status = "limits_violated".into();
-        summary.status_detail = Some(detail);
-    }
-    summary.warnings = warnings;
-    summary.diagnostic_options = diagnostic_options;
-    summary.limits_beyond_urdf = limits_beyond_urdf;
-    summary.m_bar_suggested = m_bar_suggested;
-    summary.model_warnings = model_warnings;
     summary.drive = Some(stats);
     write_outputs(&summary, &log, &template, &diag_names, opts.plots, out)?;
     Ok(summary)

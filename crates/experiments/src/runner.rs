@@ -136,30 +136,22 @@ fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<(
     let mut summary =
         summarize(loaded, controller_name, &mut rec, status, &cl.settings, &diag_names, wall_time_s);
     let log = rec.log;
-    // Health, from the log and the summary: limits_violated ends an ok run; the rest warns.
-    let (violated, warnings) = crate::health::assess(
-        &summary,
-        &HealthInputs {
-            model: &model,
-            payload_events: &cl.payload_events,
-            position_limits: &limits.0,
-            velocity_limits: &limits.1,
-            torque_limits: &limits.2,
-            m_bar: tde_m_bar.as_deref(),
-            template: &template,
-            log: &log,
-            spec: &s.health,
-        },
+    let health = HealthInputs {
+        model: &model,
+        payload_events: &cl.payload_events,
+        position_limits: &limits.0,
+        velocity_limits: &limits.1,
+        torque_limits: &limits.2,
+        m_bar: tde_m_bar.as_deref(),
+        template: &template,
+        log: &log,
+        spec: &s.health,
+    };
+    assess(
+        &mut summary,
+        &health,
+        BuildNotes { diagnostic_options, limits_beyond_urdf, m_bar_suggested, model_warnings },
     );
-    if let Some(detail) = violated {
-        summary.status = "limits_violated".into();
-        summary.status_detail = Some(detail);
-    }
-    summary.warnings = warnings;
-    summary.diagnostic_options = diagnostic_options;
-    summary.limits_beyond_urdf = limits_beyond_urdf;
-    summary.m_bar_suggested = m_bar_suggested;
-    summary.model_warnings = model_warnings;
     if let Some((out, plots)) = out {
         write_outputs(&summary, &log, &template, &diag_names, plots, out)?;
     }
@@ -167,6 +159,30 @@ fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<(
         w.finish()?;
     }
     Ok((summary, log))
+}
+
+/// What the build found that a summary states as it is: the labelled diagnostic options, the
+/// limits beyond the URDF's, the suggested M̄, the URDF's warnings.
+pub(crate) struct BuildNotes {
+    pub(crate) diagnostic_options: Vec<String>,
+    pub(crate) limits_beyond_urdf: Vec<String>,
+    pub(crate) m_bar_suggested: Option<crate::tde_tuning::MBarSuggestion>,
+    pub(crate) model_warnings: Vec<String>,
+}
+
+/// Assess a finished run's summary on its log (`limits_violated` ends an ok run; the rest warns)
+/// and add the build's notes.
+pub(crate) fn assess(summary: &mut Summary, health: &HealthInputs, notes: BuildNotes) {
+    let (violated, warnings) = crate::health::assess(summary, health);
+    if let Some(detail) = violated {
+        summary.status = "limits_violated".into();
+        summary.status_detail = Some(detail);
+    }
+    summary.warnings = warnings;
+    summary.diagnostic_options = notes.diagnostic_options;
+    summary.limits_beyond_urdf = notes.limits_beyond_urdf;
+    summary.m_bar_suggested = notes.m_bar_suggested;
+    summary.model_warnings = notes.model_warnings;
 }
 
 /// The summary of a finished closed loop, before its health is assessed.
