@@ -785,7 +785,7 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
     let (limits, beyond_urdf) = limits(s, &model)?;
     let template = reference.template();
     let section = s.controller.section();
-    let tde_model = tde_inertia_model(section, &model)?;
+    let tde_model = tde_inertia_model(section, &model, s.seed)?;
     let settings = sensor_settings(s, n, &hw)?;
     let inputs = tuning_inputs(s, &model, reference.as_ref(), &q0, &limits, &settings);
     let tde_default = tde_default(s, section, &inputs);
@@ -915,7 +915,7 @@ pub(crate) fn with_tuning_inputs<T>(
     let inputs = tuning_inputs(s, &model, reference.as_ref(), &q0, &limits, &settings);
     let template = reference.template();
     let section = s.controller.section();
-    let tde_model = tde_inertia_model(section, &model)?;
+    let tde_model = tde_inertia_model(section, &model, s.seed)?;
     let tde_default = tde_default(s, section, &inputs);
     let context = BuildContext {
         scenario: s,

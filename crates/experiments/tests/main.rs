@@ -8,6 +8,7 @@
 #[global_allocator]
 static ALLOC: tdectl_testkit::CountingAllocator = tdectl_testkit::CountingAllocator;
 
+mod beyond;
 mod ch3;
 mod limits;
 mod plant_hardware;

@@ -23,7 +23,6 @@ use crate::interface::{Controller, Measurement, ReferenceSample};
 use crate::riccati::solve_care;
 use crate::tde::{Tde, WithTdeModel};
 use nalgebra::{DMatrix, DVector};
-use tdectl_model::Model;
 
 /// Which switching-gain law.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -120,7 +119,7 @@ pub struct Aismc {
 }
 
 impl WithTdeModel for Aismc {
-    fn with_tde_model(mut self, model: Model) -> ControlResult<Self> {
+    fn with_tde_model(mut self, model: impl Into<crate::tde::TdeModel>) -> ControlResult<Self> {
         self.tde = self.tde.with_model(model)?;
         Ok(self)
     }

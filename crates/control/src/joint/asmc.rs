@@ -36,7 +36,6 @@ use crate::error::{ControlError, ControlResult};
 use crate::interface::{Controller, Measurement, ReferenceSample};
 use crate::tde::{Tde, WithTdeModel};
 use nalgebra::DVector;
-use tdectl_model::Model;
 
 /// Default floor of the adaptive gain K̂, rad/s².
 pub const DEFAULT_K_MIN: f64 = 1e-3;
@@ -197,7 +196,7 @@ impl Asmc {
 }
 
 impl WithTdeModel for Asmc {
-    fn with_tde_model(mut self, model: Model) -> ControlResult<Self> {
+    fn with_tde_model(mut self, model: impl Into<crate::tde::TdeModel>) -> ControlResult<Self> {
         self.tde = self.tde.with_model(model)?;
         Ok(self)
     }

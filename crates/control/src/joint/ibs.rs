@@ -11,7 +11,6 @@ use crate::error::ControlResult;
 use crate::interface::{Controller, Measurement, ReferenceSample};
 use crate::tde::{Tde, WithTdeModel};
 use nalgebra::DVector;
-use tdectl_model::Model;
 
 /// IBS parameters (Sec. 2.4.1, steps S1–S2: ḡ = diag(14, 32, 80), k₁ = k₂ = 8).
 #[derive(Clone, Debug, PartialEq)]
@@ -115,7 +114,7 @@ impl Ibs {
 }
 
 impl WithTdeModel for Ibs {
-    fn with_tde_model(mut self, model: Model) -> ControlResult<Self> {
+    fn with_tde_model(mut self, model: impl Into<crate::tde::TdeModel>) -> ControlResult<Self> {
         self.tde = self.tde.with_model(model)?;
         Ok(self)
     }

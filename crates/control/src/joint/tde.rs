@@ -24,10 +24,37 @@ pub struct Tde {
     model: Option<Box<ModelInertiaState>>,
 }
 
+/// Which part of M̂(q) realises the increments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum InertiaPart {
+    /// The whole matrix.
+    #[default]
+    Full,
+    /// Its diagonal only: a configuration-aware M̄(q), decoupled as the dissertation's is.
+    Diagonal,
+}
+
+/// A model whose M̂(q) (or its diagonal) realises a TDE controller's increments in place of M̄.
+#[derive(Clone, Debug)]
+pub struct TdeModel {
+    /// The model (nominal, identified or exact).
+    pub model: Model,
+    /// The whole M̂(q) or its diagonal.
+    pub part: InertiaPart,
+}
+
+impl From<Model> for TdeModel {
+    /// The whole M̂(q) of `model`.
+    fn from(model: Model) -> Self {
+        Self { model, part: InertiaPart::Full }
+    }
+}
+
 /// The model whose M̂(q) realises the increments, with its preallocated buffers.
 #[derive(Clone, Debug)]
 struct ModelInertiaState {
     model: Model,
+    part: InertiaPart,
     data: Data,
     /// v − q̈₀ (+ ḡ τ_extra): the change of acceleration to realise.
     dv: DVector<f64>,
@@ -42,9 +69,10 @@ impl Tde {
         Ok(Self { g_bar: g, m_bar: m, model: None })
     }
 
-    /// The same ḡ for planning, with M̂(q) of `model` realising the increments
-    /// ([`Tde::realise`]): a diagnostic, not the dissertation's method.
-    pub fn with_model(mut self, model: Model) -> ControlResult<Self> {
+    /// The same ḡ for planning, with M̂(q) of `model` (or its diagonal) realising the increments
+    /// ([`Tde::realise`]): not the dissertation's method.
+    pub fn with_model(mut self, model: impl Into<TdeModel>) -> ControlResult<Self> {
+        let TdeModel { model, part } = model.into();
         if model.nv() != self.nv() {
             return Err(ControlError::Parameter {
                 field: "model".into(),
@@ -53,7 +81,7 @@ impl Tde {
             });
         }
         let data = Data::new(&model);
-        self.model = Some(Box::new(ModelInertiaState { model, data, dv: DVector::zeros(self.nv()) }));
+        self.model = Some(Box::new(ModelInertiaState { model, part, data, dv: DVector::zeros(self.nv()) }));
         Ok(self)
     }
 
@@ -90,11 +118,11 @@ impl Tde {
         }
         let m: &DMatrix<f64> = crba(&st.model, &mut st.data, meas.q.as_slice())?;
         for i in 0..tau.len() {
-            let mut acc = meas.tau_prev[i];
-            for k in 0..tau.len() {
-                acc += m[(i, k)] * st.dv[k];
-            }
-            tau[i] = acc;
+            tau[i] = meas.tau_prev[i]
+                + match st.part {
+                    InertiaPart::Full => (0..tau.len()).map(|k| m[(i, k)] * st.dv[k]).sum::<f64>(),
+                    InertiaPart::Diagonal => m[(i, i)] * st.dv[i],
+                };
         }
         Ok(())
     }
@@ -126,6 +154,7 @@ impl Tde {
 /// ([`Tde::with_model`]): IBS/TDC, AISMC, ASMC/TSMC, TDEOSF. (IMPC and HIMPC plan torques under
 /// constraints and take the wrapper [`crate::tde_inertia::ModelInertia`].)
 pub trait WithTdeModel: Sized {
-    /// The controller with M̂(q) of `model` realising its increments: a diagnostic.
-    fn with_tde_model(self, model: Model) -> ControlResult<Self>;
+    /// The controller with M̂(q) of `model` (or its diagonal) realising its increments: not the
+    /// dissertation's method.
+    fn with_tde_model(self, model: impl Into<TdeModel>) -> ControlResult<Self>;
 }

@@ -22,7 +22,6 @@ use crate::error::ControlResult;
 use crate::interface::{Controller, Measurement, QpSnapshot, ReferenceSample};
 use crate::tde::Tde;
 use nalgebra::DVector;
-use tdectl_model::Model;
 
 /// Parameters of [`ModelInertia`].
 #[derive(Clone, Debug, PartialEq)]
@@ -48,7 +47,11 @@ pub struct ModelInertia {
 
 impl ModelInertia {
     /// Wrap `inner` (a TDE controller built with `c.g_bar`); M̂(q) comes from `model`.
-    pub fn new(inner: Box<dyn Controller>, model: Model, c: ModelInertiaConfig) -> ControlResult<Self> {
+    pub fn new(
+        inner: Box<dyn Controller>,
+        model: impl Into<crate::tde::TdeModel>,
+        c: ModelInertiaConfig,
+    ) -> ControlResult<Self> {
         let n = inner.nv();
         check_positive("g_bar", &c.g_bar, n, false)?;
         check_positive("torque_limit", &c.torque_limit, n, false)?;

@@ -48,6 +48,21 @@
 //! without a budget stay as they were — on RT4 the two differ from 9.658 s on, where the run has
 //! already left its velocity limits.)
 //!
+//! # Joint damping in every level (not in the dissertation; ours, docs/beyond.md)
+//!
+//! The cost (4.30) prices task errors and torque increments only. A direction of Δτ that moves
+//! no task of the levels above and little of the level's own (near a singularity: iiwa14's
+//! start, where A5 ∥ A7) is priced by R alone, and TDE error along it is positive feedback
+//! (docs/results-ch4.md). With [`HimpcConfig::joint_damping`] every level's cost gains
+//! ρ Σ_j ‖e_q,j+1‖², e_q = q̈ + K_V q̇ on every joint, predicted as the task rows are (J = I):
+//! the rows are appended after the tasks' and enter every level's H and f, never the priority
+//! equalities (4.33g), which stay those of the task rows. What it changes in the seed's
+//! guarantees: each H stays positive definite (Lemma 10 holds: a positive semidefinite term is
+//! added); the priority equalities are unchanged, so every level's solution still satisfies
+//! those of the levels above and hierarchical feasibility is kept; but a level's optimum is no
+//! longer that of its task alone: it trades ρ‖e_q‖² against Qᵢ‖eᵢ‖², so a task is tracked less
+//! exactly where that needs fast joint motion, by a margin ρ/Qᵢ sets.
+//!
 //! # Torque-rate limits (not in the dissertation)
 //!
 //! With [`HimpcConfig::torque_rate`] τ̇_max (N·m/s per joint) every level's plan obeys
@@ -95,6 +110,16 @@ use nalgebra::{DMatrix, DVector};
 use std::ops::Range;
 use tdectl_qp::{Settings as QpSettings, Solver, Status};
 
+/// The joint damping term of every level's cost (ours): ρ Σ_j ‖q̈_{j+1} + K_V q̇_{j+1}‖² over the
+/// horizon, on the predicted joint motion (4.16)–(4.18).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointDamping {
+    /// K_V, 1/s (≥ 0; 0 prices the predicted joint acceleration alone).
+    pub kv: f64,
+    /// ρ, the weight beside each level's Qᵢ (> 0).
+    pub weight: f64,
+}
+
 /// HIMPC parameters (Secs. 4.5.1, 4.6.1).
 #[derive(Clone, Debug)]
 pub struct HimpcConfig {
@@ -129,6 +154,10 @@ pub struct HimpcConfig {
     /// that motion exists and drifts. This level damps it without touching any task (it is below
     /// all of them).
     pub null_damping: Option<f64>,
+    /// Not in the dissertation (ours, docs/beyond.md): a joint damping term in the cost of every
+    /// level (module docs, "Joint damping in every level"); `None` (the default) for none. Not
+    /// with `null_damping`.
+    pub joint_damping: Option<JointDamping>,
     /// Not in the dissertation: |Δτ| ≤ τ̇_max·T_s per joint and step of the horizon, τ̇_max in
     /// N·m/s (module docs, "Torque-rate limits"); `None` (the default) for none.
     pub torque_rate: Option<Vec<f64>>,
@@ -162,6 +191,7 @@ impl HimpcConfig {
             qp: QpSettings { max_iterations: 500, ..QpSettings::default() },
             name: "himpc".into(),
             null_damping: None,
+            joint_damping: None,
             torque_rate: None,
             budget: Budget::default(),
         }
@@ -208,6 +238,8 @@ struct Level {
     soft_status: Option<Status>,
     /// c_j per row, [j·m + r].
     c: Vec<f64>,
+    /// The joint damping rows priced in this level (ours).
+    damping: Option<RowsCost>,
     solution: DVector<f64>,
     mode: QpMode,
     iterations: usize,
@@ -215,6 +247,17 @@ struct Level {
     attempted: bool,
     /// The step's budget, not the problem or the per-QP cap, stopped this level.
     budget_stop: bool,
+}
+
+/// Rows priced in a level's cost beside its own: their range, prediction weights w and Σww, the
+/// weight, and c_j.
+#[derive(Clone, Debug)]
+struct RowsCost {
+    rows: Range<usize>,
+    w: Vec<f64>,
+    ww: Vec<f64>,
+    q_w: f64,
+    c: Vec<f64>,
 }
 
 /// The HIMPC (or HIQP) controller.
@@ -270,7 +313,6 @@ pub struct Himpc {
     plan_age: usize,
     have_plan: bool,
     tau: DVector<f64>,
-    gu: DVector<f64>,
     preview_missing: usize,
     softened_steps: usize,
     fallback_steps: usize,
@@ -295,6 +337,25 @@ fn qp_error(e: tdectl_qp::InputError) -> ControlError {
 fn check_config(cfg: &HimpcConfig, n: usize, r: usize) -> ControlResult<()> {
     if let Some(d) = cfg.null_damping {
         check_scalar("null_damping", d)?;
+    }
+    if let Some(d) = cfg.joint_damping {
+        if !(d.kv.is_finite() && d.kv >= 0.0) {
+            return Err(parameter("joint_damping.kv", format!("{}", d.kv), "must be finite and ≥ 0"));
+        }
+        if !(d.weight.is_finite() && d.weight > 0.0) {
+            return Err(parameter(
+                "joint_damping.weight",
+                format!("{}", d.weight),
+                "must be positive and finite",
+            ));
+        }
+        if cfg.null_damping.is_some() {
+            return Err(parameter(
+                "joint_damping",
+                format!("{d:?}"),
+                "not with null_damping (both act on the joint rows)",
+            ));
+        }
     }
     check_positive("m_bar", &cfg.m_bar, n, false)?;
     check_scalar("sample_time", cfg.sample_time)?;
@@ -373,6 +434,8 @@ struct LevelRows {
     /// Qᵢ and Rᵢ weights per level.
     q_weights: Vec<f64>,
     r_weights: Vec<f64>,
+    /// The joint damping rows (ours) and their weight ρ, priced in every level.
+    damping: Option<(Range<usize>, f64)>,
 }
 
 impl LevelRows {
@@ -391,7 +454,14 @@ impl LevelRows {
             q_weights.push(cfg.task_weight[r - 1]);
             r_weights.push(cfg.input_weight[r - 1]);
         }
-        Self { kp, kv, weight, ranges, q_weights, r_weights }
+        let mut damping = None;
+        if let Some(d) = cfg.joint_damping {
+            kp.extend(std::iter::repeat(0.0).take(n));
+            kv.extend(std::iter::repeat(d.kv).take(n));
+            weight.extend(std::iter::repeat(1.0).take(n));
+            damping = Some((task_rows..task_rows + n, d.weight));
+        }
+        Self { kp, kv, weight, ranges, q_weights, r_weights, damping }
     }
 }
 
@@ -500,6 +570,11 @@ impl Level {
             soft_solver,
             soft_status: None,
             c: vec![0.0; nh * m],
+            damping: rows.damping.clone().map(|(range, q_w)| {
+                let w = prediction_weights(range.clone(), &rows.kp, &rows.kv, nh, dt);
+                let ww = weight_products(&w, range.len(), nh);
+                RowsCost { c: vec![0.0; nh * range.len()], rows: range, w, ww, q_w }
+            }),
             solution: DVector::zeros(nx),
             mode: QpMode::Hard,
             iterations: 0,
@@ -589,7 +664,6 @@ impl Himpc {
             plan_age: 0,
             have_plan: false,
             tau: DVector::zeros(n),
-            gu: DVector::zeros(rows),
             preview_missing: 0,
             softened_steps: 0,
             fallback_steps: 0,
@@ -700,59 +774,31 @@ impl Himpc {
         let (kp, kv) = (&self.kp, &self.kv);
         let (upper, lower) = self.levels.split_at_mut(l);
         let lv = &mut lower[0];
-        let m = lv.rows.len();
-        // G τ₀ for this level's rows.
-        for row in lv.rows.clone() {
-            self.gu[row] = (0..n).map(|a| self.g[(row, a)] * tau0[a]).sum();
-        }
-        // c_j: e_{j+1} with U = 0 (α = ẍ₀ − Gτ₀).
-        for j in 0..nh {
-            let t = (j + 1) as f64;
-            for (k, row) in lv.rows.clone().enumerate() {
-                let alpha = self.xdd0[row] - self.gu[row];
-                let b = j * rows_total + row;
-                let acc = alpha - self.ref_a[b];
-                let vel = self.xd0[row] + dt * t * alpha - self.ref_v[b];
-                let pos =
-                    self.x0[row] + dt * t * self.xd0[row] + dt * dt * alpha * (j * (j + 1)) as f64 / 2.0
-                        - self.ref_x[b];
-                lv.c[j * m + k] = acc + kv[row] * vel + kp[row] * pos;
-            }
-        }
-        // H = 2Q Σ Gᵀ diag(ww) G + 2R DᵀD ⊗ I; f = 2Q Gᵀ Σ_j w(j, s) c_j − 2R τ₀ at s = 0.
+        let p = Prediction {
+            g: &self.g,
+            x0: &self.x0,
+            xd0: &self.xd0,
+            xdd0: &self.xdd0,
+            ref_x: &self.ref_x,
+            ref_v: &self.ref_v,
+            ref_a: &self.ref_a,
+            kp,
+            kv,
+            weight: &self.weight,
+            rows_total,
+            n,
+            nh,
+            dt,
+        };
+        // H = 2Q Σ Gᵀ diag(ww) G + 2R DᵀD ⊗ I; f = 2Q Gᵀ Σ_j w(j, s) c_j − 2R τ₀ at s = 0; with
+        // joint damping (ours) its rows' terms too.
         lv.h.fill(0.0);
-        for s in 0..nh {
-            for s2 in s..nh {
-                for a in 0..n {
-                    for b in 0..n {
-                        let mut v = 0.0;
-                        for (k, row) in lv.rows.clone().enumerate() {
-                            v += self.g[(row, a)]
-                                * lv.ww[(s * nh + s2) * m + k]
-                                * self.g[(row, b)]
-                                * self.weight[row];
-                        }
-                        let v = 2.0 * lv.q_w * v;
-                        lv.h[(s * n + a, s2 * n + b)] = v;
-                        lv.h[(s2 * n + b, s * n + a)] = v;
-                    }
-                }
-            }
+        lv.f.fill(0.0);
+        p.add_cost(&mut lv.h, &mut lv.f, lv.rows.clone(), &lv.w, &lv.ww, lv.q_w, &mut lv.c, tau0);
+        if let Some(d) = lv.damping.as_mut() {
+            p.add_cost(&mut lv.h, &mut lv.f, d.rows.clone(), &d.w, &d.ww, d.q_w, &mut d.c, tau0);
         }
         add_input_weight(&mut lv.h, lv.r_w, n, nh);
-        for s in 0..nh {
-            for a in 0..n {
-                let mut v = 0.0;
-                for (k, row) in lv.rows.clone().enumerate() {
-                    let mut sum = 0.0;
-                    for j in s..nh {
-                        sum += lv.w[(j * nh + s) * m + k] * lv.c[j * m + k];
-                    }
-                    v += self.g[(row, a)] * sum * self.weight[row];
-                }
-                lv.f[s * n + a] = 2.0 * lv.q_w * v;
-            }
-        }
         for a in 0..n {
             lv.f[a] -= 2.0 * lv.r_w * tau0[a];
         }
@@ -943,6 +989,89 @@ fn add_input_weight(h: &mut DMatrix<f64>, r: f64, n: usize, nh: usize) {
             if j + 1 < nh {
                 h[(i, i + n)] -= 2.0 * r;
                 h[(i + n, i)] -= 2.0 * r;
+            }
+        }
+    }
+}
+
+/// The predictions of one step that a level's cost is formed from (module docs).
+struct Prediction<'a> {
+    g: &'a DMatrix<f64>,
+    x0: &'a DVector<f64>,
+    xd0: &'a DVector<f64>,
+    xdd0: &'a DVector<f64>,
+    ref_x: &'a [f64],
+    ref_v: &'a [f64],
+    ref_a: &'a [f64],
+    kp: &'a [f64],
+    kv: &'a [f64],
+    weight: &'a [f64],
+    rows_total: usize,
+    n: usize,
+    nh: usize,
+    dt: f64,
+}
+
+impl Prediction<'_> {
+    /// Add Q Σ_j ‖e_{j+1}‖² of `rows` (prediction weights `w`, `ww`, weight `q_w`) to H and f,
+    /// its c_j (e with U = 0) into `c`.
+    #[allow(clippy::too_many_arguments)]
+    fn add_cost(
+        &self,
+        h: &mut DMatrix<f64>,
+        f: &mut DVector<f64>,
+        rows: Range<usize>,
+        w: &[f64],
+        ww: &[f64],
+        q_w: f64,
+        c: &mut [f64],
+        tau0: &DVector<f64>,
+    ) {
+        let (n, nh, dt) = (self.n, self.nh, self.dt);
+        let m = rows.len();
+        for (k, row) in rows.clone().enumerate() {
+            // α = ẍ₀ − Gτ₀.
+            let alpha = self.xdd0[row] - (0..n).map(|a| self.g[(row, a)] * tau0[a]).sum::<f64>();
+            for j in 0..nh {
+                let t = (j + 1) as f64;
+                let b = j * self.rows_total + row;
+                let acc = alpha - self.ref_a[b];
+                let vel = self.xd0[row] + dt * t * alpha - self.ref_v[b];
+                let pos =
+                    self.x0[row] + dt * t * self.xd0[row] + dt * dt * alpha * (j * (j + 1)) as f64 / 2.0
+                        - self.ref_x[b];
+                c[j * m + k] = acc + self.kv[row] * vel + self.kp[row] * pos;
+            }
+        }
+        for s in 0..nh {
+            for s2 in s..nh {
+                for a in 0..n {
+                    for b in 0..n {
+                        let mut v = 0.0;
+                        for (k, row) in rows.clone().enumerate() {
+                            v += self.g[(row, a)]
+                                * ww[(s * nh + s2) * m + k]
+                                * self.g[(row, b)]
+                                * self.weight[row];
+                        }
+                        let v = 2.0 * q_w * v;
+                        h[(s * n + a, s2 * n + b)] += v;
+                        // The diagonal blocks are visited whole; the others mirrored.
+                        if s != s2 {
+                            h[(s2 * n + b, s * n + a)] += v;
+                        }
+                    }
+                }
+            }
+        }
+        for s in 0..nh {
+            for a in 0..n {
+                let mut v = 0.0;
+                for (k, row) in rows.clone().enumerate() {
+                    let sum: f64 = (s..nh).map(|j| w[(j * nh + s) * m + k] * c[j * m + k]).sum();
+                    v += self.g[(row, a)] * sum * self.weight[row];
+                }
+                f[s * n + a] += 2.0 * q_w * v;
             }
         }
     }

@@ -24,7 +24,6 @@ use crate::osf::{check_common, subscript, task_accelerations, Prioritized, DEFAU
 use crate::task::{TaskState, Tasks};
 use crate::tde::{Tde, WithTdeModel};
 use nalgebra::{DMatrix, DVector};
-use tdectl_model::Model;
 
 /// TDEOSF parameters.
 #[derive(Clone, Debug)]
@@ -101,7 +100,7 @@ impl Tdeosf {
 }
 
 impl WithTdeModel for Tdeosf {
-    fn with_tde_model(mut self, model: Model) -> ControlResult<Self> {
+    fn with_tde_model(mut self, model: impl Into<crate::tde::TdeModel>) -> ControlResult<Self> {
         self.tde = self.tde.with_model(model)?;
         Ok(self)
     }

@@ -379,6 +379,6 @@ impl ControllerSection for ComputedTorqueSpec {
             kd: or_default(&self.kd, "controller.kd", n, &[16.0])?,
             torque_limit: c.torque_limit(),
         };
-        Ok(Box::new(ComputedTorque::new(baseline_model(&self.model, c.model)?, cfg)?))
+        Ok(Box::new(ComputedTorque::new(baseline_model(&self.model, c.model, c.scenario.seed)?, cfg)?))
     }
 }

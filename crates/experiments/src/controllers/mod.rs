@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use tdectl_control::abs::nominal_model;
 use tdectl_control::rate_limit::{RateLimitConfig, RateLimited};
 use tdectl_control::task::Tasks;
-use tdectl_control::tde::WithTdeModel;
+use tdectl_control::tde::{InertiaPart, TdeModel, WithTdeModel};
 use tdectl_control::tde_inertia::{ModelInertia, ModelInertiaConfig};
 use tdectl_control::{Controller, ReferenceSample};
 use tdectl_model::Model;
@@ -42,7 +42,7 @@ pub struct BuildContext<'a> {
     pub template: &'a ReferenceSample,
     /// With `tde_inertia = "model"`: the model whose M̂(q) realises a TDE controller's
     /// increments in place of M̄.
-    pub tde_model: Option<&'a Model>,
+    pub tde_model: Option<&'a TdeModel>,
     /// On a robot without the dissertation's M̄ (not planar3, planar3_vertical or iiwa14 with
     /// their joint counts), for a TDE controller: the suggested M̄ of [`crate::tde_tuning`] that
     /// an omitted `m_bar`/`g_bar` takes (computed then), or why there is none.
@@ -181,7 +181,8 @@ pub struct TdeInertiaKeys<'a> {
 pub(crate) fn tde_inertia_model(
     section: &dyn ControllerSection,
     model: &Model,
-) -> ExperimentResult<Option<(Model, String)>> {
+    seed: u64,
+) -> ExperimentResult<Option<(TdeModel, String)>> {
     let Some(keys) = section.tde_inertia_keys() else { return Ok(None) };
     match keys.tde_inertia.as_deref() {
         None | Some("constant") => match keys.model {
@@ -189,25 +190,39 @@ pub(crate) fn tde_inertia_model(
             Some(m) => Err(ExperimentError::Scenario {
                 key: "controller.model".into(),
                 value: format!("\"{m}\""),
-                reason: "a TDE controller reads `model` only with tde_inertia = \"model\"".into(),
+                reason: "a TDE controller reads `model` only with tde_inertia = \"model\" or \"model_diagonal\"".into(),
             }),
         },
-        Some("model") => {
+        Some(kind @ ("model" | "model_diagonal")) => {
             let which = keys.model.as_deref().unwrap_or("nominal");
-            Ok(Some((baseline_model(keys.model, model)?, which.to_string())))
+            let part = if kind == "model" { InertiaPart::Full } else { InertiaPart::Diagonal };
+            let m = baseline_model(keys.model, model, seed)?;
+            let name = if kind == "model" { which.to_string() } else { format!("{which}_diagonal") };
+            Ok(Some((TdeModel { model: m, part }, name)))
         }
         Some(other) => Err(ExperimentError::Scenario {
             key: "controller.tde_inertia".into(),
             value: format!("\"{other}\""),
-            reason: "expected \"constant\" (M̄, the dissertation's) or \"model\" (M̂(q) of `model`)".into(),
+            reason: "expected \"constant\" (M̄, the dissertation's), \"model\" (M̂(q) of `model`) or \"model_diagonal\" (its diagonal)".into(),
         }),
     }
 }
 
-/// How the summary names the diagnostic.
+/// How the summary names the option: with the exact or the scaled nominal model a diagnostic;
+/// with a perturbed model (a user's identified URDF) the labelled extension of docs/beyond.md.
 pub(crate) fn tde_inertia_label(which: &str) -> String {
+    let (model, part) = match which.strip_suffix("_diagonal") {
+        Some(m) => (m, "its diagonal, "),
+        None => (which, ""),
+    };
+    let kind = if part.is_empty() { "model" } else { "model_diagonal" };
+    let what = if model == "perturbed" {
+        "configuration-aware TDE, an extension (ours, docs/beyond.md)"
+    } else {
+        "a diagnostic"
+    };
     format!(
-        "controller.tde_inertia = \"model\" (model = \"{which}\"): M̂(q) in place of M̄, a diagnostic, not the dissertation's method"
+        "controller.tde_inertia = \"{kind}\" (model = \"{model}\"): M̂(q) {part}in place of M̄, {what}, not the dissertation's method"
     )
 }
 
@@ -467,17 +482,67 @@ fn task_gains_and_weights(
     Ok(tasks.with_weights(&w)?)
 }
 
-/// The model a model-based controller is given: the nominal one (default) or the plant's.
-pub(crate) fn baseline_model(which: &Option<String>, model: &Model) -> ExperimentResult<Model> {
+/// The model a model-based controller is given: the nominal one (default, every inertia scaled
+/// by 0.85), the plant's (`"exact"`), or one drawn with per-link errors from `seed`
+/// (`"perturbed"`, [`perturbed_model`]).
+pub(crate) fn baseline_model(which: &Option<String>, model: &Model, seed: u64) -> ExperimentResult<Model> {
     match which.as_deref() {
         None | Some("nominal") => Ok(nominal_model(model)?),
         Some("exact") => Ok(model.clone()),
+        Some("perturbed") => perturbed_model(model, seed),
         Some(other) => Err(ExperimentError::Scenario {
             key: "controller.model".into(),
             value: format!("\"{other}\""),
-            reason: "expected \"nominal\" or \"exact\"".into(),
+            reason: "expected \"nominal\", \"perturbed\" or \"exact\"".into(),
         }),
     }
+}
+
+/// Relative mass error of [`perturbed_model`] (±).
+pub const PERTURBED_MASS: f64 = 0.2;
+/// Centre-of-mass error per axis, m (±).
+pub const PERTURBED_COM: f64 = 0.02;
+/// Relative error of each principal moment of inertia (±).
+pub const PERTURBED_INERTIA: f64 = 0.2;
+
+/// A nominal model with the parameter errors of an identification: for every link with mass,
+/// its mass × (1 + u), |u| ≤ 20 %; its centre of mass moved by up to ±2 cm per axis; each
+/// principal moment about the centre of mass × (1 + u), |u| ≤ 20 %, the principal axes kept and
+/// the moments redrawn until they satisfy the triangle inequality (a physical inertia). The u
+/// are uniform, drawn from `seed` (ChaCha8). Armature and friction are the URDF's.
+pub fn perturbed_model(model: &Model, seed: u64) -> ExperimentResult<Model> {
+    use rand::{Rng, SeedableRng};
+    use tdectl_model::spatial::{Inertia, Mat3, Vec3};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x4d6f_6465_6c45_7272);
+    let mut u = move || rng.gen_range(-1.0..=1.0);
+    let mut m = model.clone();
+    for b in 0..model.joints().len() {
+        let i = *model.body_inertia(b);
+        if i.mass <= 0.0 {
+            continue;
+        }
+        let c = i.com();
+        let sc = tdectl_model::spatial::skew(&c);
+        let i_c: Mat3 = i.rotational + sc * sc * i.mass;
+        let eig = nalgebra::SymmetricEigen::new(i_c);
+        let mass = i.mass * (1.0 + PERTURBED_MASS * u());
+        let com = c + Vec3::new(u(), u(), u()) * PERTURBED_COM;
+        let mut moments = eig.eigenvalues;
+        for _ in 0..1000 {
+            let d = eig.eigenvalues.map(|l| l * (1.0 + PERTURBED_INERTIA * u()));
+            if d.iter().all(|&x| x >= 0.0)
+                && d[0] <= d[1] + d[2]
+                && d[1] <= d[0] + d[2]
+                && d[2] <= d[0] + d[1]
+            {
+                moments = d;
+                break;
+            }
+        }
+        let rotated = eig.eigenvectors * Mat3::from_diagonal(&moments) * eig.eigenvectors.transpose();
+        m.set_body_inertia(b, Inertia::from_com(mass, com, rotated))?;
+    }
+    Ok(m)
 }
 
 #[cfg(test)]

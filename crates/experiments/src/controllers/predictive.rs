@@ -5,7 +5,7 @@ use super::{inverse, or_default, task_hierarchy, BuildContext, ControllerSection
 use crate::error::{ExperimentError, ExperimentResult};
 use crate::scenario::ScalarOrVec;
 use serde::{Deserialize, Serialize};
-use tdectl_control::himpc::{Himpc, HimpcConfig};
+use tdectl_control::himpc::{Himpc, HimpcConfig, JointDamping};
 use tdectl_control::impc::{Budget, Impc, ImpcConfig, SoftConstraints};
 use tdectl_control::Controller;
 
@@ -145,6 +145,13 @@ pub struct HimpcSpec {
     /// Not in the dissertation: K_V of an extra lowest level damping every joint (off).
     #[serde(default)]
     pub null_damping: Option<f64>,
+    /// Not in the dissertation (ours, docs/beyond.md): ρ of a joint damping term
+    /// ρ Σ‖q̈ + K_V q̇‖² in every level's cost (off).
+    #[serde(default)]
+    pub joint_damping: Option<f64>,
+    /// K_V of that term, 1/s (10).
+    #[serde(default)]
+    pub joint_damping_kv: Option<f64>,
     /// Most QP iterations per step over all levels (none; not the dissertation's): a level that
     /// would need more is dropped with those below it, the last finished level's solution applied.
     #[serde(default)]
@@ -195,6 +202,17 @@ impl HimpcSpec {
             },
             qp: tdectl_qp::Settings { max_iterations: self.max_iterations.unwrap_or(500), ..d.qp },
             null_damping: self.null_damping,
+            joint_damping: match (self.joint_damping, self.joint_damping_kv) {
+                (Some(weight), kv) => Some(JointDamping { weight, kv: kv.unwrap_or(10.0) }),
+                (None, Some(kv)) => {
+                    return Err(ExperimentError::Scenario {
+                        key: "controller.joint_damping_kv".into(),
+                        value: format!("{kv}"),
+                        reason: "needs controller.joint_damping (its weight ρ)".into(),
+                    })
+                }
+                (None, None) => None,
+            },
             torque_rate: c.native_torque_rate()?,
             budget: Budget { iterations: self.budget_iterations, time_us: self.budget_time_us },
             ..d

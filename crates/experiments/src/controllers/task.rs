@@ -83,7 +83,7 @@ impl ControllerSection for OsfKind {
             null_damping: spec.null_damping.unwrap_or(d.null_damping),
             ..d
         };
-        Ok(Box::new(Osf::new(baseline_model(&spec.model, c.model)?, cfg)?))
+        Ok(Box::new(Osf::new(baseline_model(&spec.model, c.model, c.scenario.seed)?, cfg)?))
     }
 
     fn task_gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
@@ -138,7 +138,7 @@ impl ControllerSection for HqpKind {
             regularization: spec.regularization.unwrap_or(d.regularization),
             ..d
         };
-        Ok(Box::new(Hqp::new(baseline_model(&spec.model, c.model)?, cfg)?))
+        Ok(Box::new(Hqp::new(baseline_model(&spec.model, c.model, c.scenario.seed)?, cfg)?))
     }
 
     fn task_gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {

@@ -1,0 +1,134 @@
+//! The extensions beyond the dissertation (docs/beyond.md): configuration-aware TDE with a
+//! perturbed nominal model (full M̂(q) or its diagonal), and HIMPC's joint damping in every
+//! level. Each is labelled in the summary; the literal method stays the default.
+
+use std::path::PathBuf;
+use tdectl_experiments::controllers::{perturbed_model, PERTURBED_COM, PERTURBED_INERTIA, PERTURBED_MASS};
+use tdectl_experiments::*;
+use tdectl_model::robots;
+
+fn run(file: &str, overrides: &[&str]) -> Summary {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(file);
+    let loaded = load_scenario(&path, &o).unwrap_or_else(|e| panic!("{file}: {e}"));
+    run_scenario_unwritten(&loaded).unwrap_or_else(|e| panic!("{file}: {e}"))
+}
+
+#[test]
+fn a_perturbed_model_is_physical_within_its_bounds_and_drawn_from_its_seed() {
+    let model = robots::load("iiwa14").unwrap();
+    let a = perturbed_model(&model, 1).unwrap();
+    assert_eq!(a.nv(), model.nv());
+    let again = perturbed_model(&model, 1).unwrap();
+    let other = perturbed_model(&model, 2).unwrap();
+    let mut moved = 0;
+    for b in 0..model.joints().len() {
+        let (i, p) = (model.body_inertia(b), a.body_inertia(b));
+        assert_eq!(p, again.body_inertia(b), "body {b}: the same seed, the same model");
+        if i.mass <= 0.0 {
+            assert_eq!(p, i);
+            continue;
+        }
+        assert_ne!(p, other.body_inertia(b), "body {b}: another seed, another model");
+        let r = p.mass / i.mass - 1.0;
+        assert!(r.abs() <= PERTURBED_MASS + 1e-12, "body {b}: mass ×{}", 1.0 + r);
+        let dc = p.com() - i.com();
+        assert!(dc.iter().all(|d| d.abs() <= PERTURBED_COM + 1e-12), "body {b}: com moved {dc:?}");
+        // About the centre of mass: positive definite, the triangle inequality, each principal
+        // moment within ±20 % of the URDF's (the axes kept).
+        let ic = |x: &tdectl_model::spatial::Inertia| {
+            let sc = tdectl_model::spatial::skew(&x.com());
+            x.rotational + sc * sc * x.mass
+        };
+        let (e0, e1) = (
+            nalgebra::SymmetricEigen::new(ic(i)).eigenvalues,
+            nalgebra::SymmetricEigen::new(ic(p)).eigenvalues,
+        );
+        let (mut l0, mut l1) = (e0.as_slice().to_vec(), e1.as_slice().to_vec());
+        l0.sort_by(f64::total_cmp);
+        l1.sort_by(f64::total_cmp);
+        assert!(l1[0] > 0.0 && l1[2] <= l1[0] + l1[1] + 1e-12, "body {b}: {l1:?}");
+        let (sum0, sum1): (f64, f64) = (l0.iter().sum(), l1.iter().sum());
+        assert!((sum1 / sum0 - 1.0).abs() <= PERTURBED_INERTIA + 1e-9, "body {b}: {l0:?} → {l1:?}");
+        moved += 1;
+    }
+    assert_eq!(moved, 7);
+    // Not a uniform scaling: M̂(q)⁻¹M(q) is not a multiple of I.
+    let q = [0.1, 1.0, 0.2, 1.0, 0.3, 0.4, 0.5];
+    let (mut d0, mut d1) = (tdectl_model::Data::new(&model), tdectl_model::Data::new(&a));
+    let m0 = tdectl_model::crba(&model, &mut d0, &q).unwrap().clone();
+    let m1 = tdectl_model::crba(&a, &mut d1, &q).unwrap().clone();
+    let ratio: Vec<f64> = (0..7).map(|i| m1[(i, i)] / m0[(i, i)]).collect();
+    let spread = ratio.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+        - ratio.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(spread > 0.05, "{ratio:?}");
+}
+
+#[test]
+fn configuration_aware_tde_is_labelled_an_extension_and_the_diagonal_is_an_option() {
+    let file = "scenarios/ch2/table2.1-aismc.toml";
+    let literal = run(file, &["duration=1.0"]);
+    assert!(literal.diagnostic_options.is_empty());
+    let full =
+        run(file, &["duration=1.0", "controller.tde_inertia=\"model\"", "controller.model=\"perturbed\""]);
+    assert_eq!(full.controller, format!("{}+mhat_perturbed", literal.controller));
+    assert!(full.diagnostic_options[0].contains("an extension (ours"), "{:?}", full.diagnostic_options);
+    let diag = run(
+        file,
+        &["duration=1.0", "controller.tde_inertia=\"model_diagonal\"", "controller.model=\"perturbed\""],
+    );
+    assert_eq!(diag.controller, format!("{}+mhat_perturbed_diagonal", literal.controller));
+    assert!(diag.diagnostic_options[0].contains("its diagonal"), "{:?}", diag.diagnostic_options);
+    for s in [&full, &diag] {
+        assert!(s.ran_to_end() && s.torque_finite && s.max_torque_ratio <= 1.0, "{s:?}");
+    }
+    assert_ne!(full.rms, diag.rms);
+    assert_ne!(full.rms, literal.rms);
+    // The scenario's seed draws the model.
+    let seed2 = run(
+        file,
+        &["duration=1.0", "seed=2", "controller.tde_inertia=\"model\"", "controller.model=\"perturbed\""],
+    );
+    assert_ne!(seed2.rms, full.rms);
+    // The exact model stays the diagnostic it was.
+    let exact =
+        run(file, &["duration=1.0", "controller.tde_inertia=\"model\"", "controller.model=\"exact\""]);
+    assert!(exact.diagnostic_options[0].contains("a diagnostic"), "{:?}", exact.diagnostic_options);
+}
+
+#[test]
+fn joint_damping_in_every_level_restrains_rt4s_wrist_where_the_literal_himpc_runs_away() {
+    let file = "scenarios/ch4/rt4-himpc.toml";
+    let exact = ["duration=3.0", "controller.tde_inertia=\"model\"", "controller.model=\"exact\""];
+    let without = run(file, &exact);
+    let with = run(file, &[&exact[..], &["controller.joint_damping=0.1"]].concat());
+    let (v0, v1) = (without.violations.velocity.max_excess, with.violations.velocity.max_excess);
+    eprintln!("RT4 3 s, exact M̂: velocity excess {v0:.4} → {v1:.4} rad/s with joint damping");
+    assert!(v0 > 0.3, "{v0}");
+    assert!(v1 < 0.1 * v0, "{v1} vs {v0}");
+    let tcp = |s: &Summary| s.rms[..3].iter().cloned().fold(0.0, f64::max);
+    assert!(tcp(&with) < 1e-4, "{:?}", with.rms);
+    // The literal HIMPC is the default, unchanged.
+    let default = run(file, &["duration=0.5"]);
+    let off =
+        run(file, &["duration=0.5", "controller.joint_damping_kv=10.0", "controller.joint_damping=0.1"]);
+    assert_ne!(default.rms, off.rms);
+}
+
+#[test]
+fn joint_damping_bad_values_name_the_key() {
+    let o = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ch4/rt1-himpc.toml");
+    for (over, needle) in [
+        (o(&["controller.joint_damping_kv=5.0"]), "controller.joint_damping_kv"),
+        (o(&["controller.joint_damping=0.0"]), "joint_damping.weight"),
+        (o(&["controller.joint_damping=1.0", "controller.null_damping=10.0"]), "null_damping"),
+        (o(&["controller.joint_damping=1.0", "controller.joint_damping_kv=-1.0"]), "joint_damping.kv"),
+    ] {
+        let e = match load_scenario(&path, &over) {
+            Ok(l) => check_scenario(&l).err().map(|e| e.to_string()).unwrap_or_default(),
+            Err(e) => e.to_string(),
+        };
+        assert!(e.contains(needle), "{over:?}: {e}");
+    }
+}
