@@ -38,7 +38,7 @@ pub mod task;
 
 pub use joint::{abs, aismc, asmc, computed_torque, ibs, pd, tde, tde_inertia};
 pub use linalg::riccati;
-pub use predictive::{himpc, impc};
+pub use predictive::{himpc, impc, margin};
 pub use task::{hqp, osf, tdeosf};
 
 pub use error::{ControlError, ControlResult};

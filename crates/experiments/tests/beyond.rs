@@ -132,3 +132,57 @@ fn joint_damping_bad_values_name_the_key() {
         assert!(e.contains(needle), "{over:?}: {e}");
     }
 }
+
+#[test]
+fn the_tde_margin_keeps_ch3_s4s_velocity_limit_in_the_plant() {
+    let file = "scenarios/ch3/s4-impc.toml";
+    let literal = run(file, &[]);
+    let margin = run(file, &["controller.tde_margin=1.0"]);
+    eprintln!(
+        "S4: velocity excess {:.4} rad/s for {:.3} s → {:.4} for {:.3} s; cost (3.63) {:.3} → {:.3}",
+        literal.violations.velocity.max_excess,
+        literal.violations.velocity.time_beyond,
+        margin.violations.velocity.max_excess,
+        margin.violations.velocity.time_beyond,
+        literal.cost.joint.unwrap(),
+        margin.cost.joint.unwrap()
+    );
+    assert_eq!(literal.status, "limits_violated");
+    assert!(literal.violations.velocity.max_excess > 0.01);
+    assert_eq!(margin.status, "ok", "{:?}", margin.status_detail);
+    assert_eq!(margin.violations.velocity.max_excess, 0.0);
+    // The trade-off: joints 1–2 as before, joint 3 (the one at its limit) tracks less well.
+    assert!(margin.rms[0] < 1.05 * literal.rms[0] && margin.rms[1] < 1.05 * literal.rms[1]);
+    assert!(margin.rms[2] < 2.0 * literal.rms[2]);
+    let e = load_scenario(
+        &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(file),
+        &["controller.tde_margin_window=10".to_string()],
+    )
+    .map(|l| check_scenario(&l).err().map(|e| e.to_string()).unwrap_or_default())
+    .unwrap_or_else(|e| e.to_string());
+    assert!(e.contains("controller.tde_margin_window"), "{e}");
+}
+
+#[test]
+fn rt4_holds_on_perturbed_models_with_the_extensions_together() {
+    // Seed 13's perturbed model puts an eigenvalue of M⁻¹M̂ at 2.26 at q0 (the light last link's
+    // centre of mass moved): TDE with M̂ itself is unstable there; scaled by 0.6 it is not.
+    let file = "scenarios/ch4/rt4-himpc.toml";
+    let base = [
+        "duration=3.0",
+        "seed=13",
+        "plant.payload=[{frame=\"tcp\",mass=0.5}]",
+        "controller.tde_inertia=\"model\"",
+        "controller.model=\"perturbed\"",
+        "controller.joint_damping=0.1",
+        "controller.tde_margin=2.0",
+    ];
+    let unscaled = run(file, &base);
+    assert_eq!(unscaled.status.split(' ').next(), Some("diverged"), "{}", unscaled.status);
+    let scaled = run(file, &[&base[..], &["controller.model_scale=0.6"]].concat());
+    assert_eq!(scaled.status, "ok", "{:?}", scaled.status_detail);
+    assert_eq!(scaled.controller, "himpc+mhat_perturbed_x0.6");
+    assert!(scaled.diagnostic_options[0].contains("M̂(q) × 0.6"), "{:?}", scaled.diagnostic_options);
+    assert!(scaled.rms[..3].iter().all(|r| *r < 1e-4), "{:?}", scaled.rms);
+    assert_eq!(scaled.violations.velocity.max_excess, 0.0);
+}

@@ -164,8 +164,11 @@ fn a_step_allocates_nothing_on_iiwa14_with_three_levels() {
     let samples: Vec<ReferenceSample> = (0..100).map(|k| sample(&rt4, k as f64 * TS, 5)).collect();
     let m = measurement(&q0, &[0.01; 7], &[0.1; 7], &[0.0, -60.0, 0.0, 10.0, 0.0, 0.0, 0.0]);
     // The dissertation's HIMPC, and with the joint damping of every level (ours).
-    for joint_damping in [None, Some(tdectl_control::himpc::JointDamping { kv: 10.0, weight: 0.1 })] {
-        let mut c = Himpc::new(HimpcConfig { joint_damping, ..cfg.clone() }).unwrap();
+    let margin = Some(tdectl_control::margin::TdeMarginConfig { factor: 2.0, window: 100 });
+    for (joint_damping, tde_margin) in
+        [(None, None), (Some(tdectl_control::himpc::JointDamping { kv: 10.0, weight: 0.1 }), margin)]
+    {
+        let mut c = Himpc::new(HimpcConfig { joint_damping, tde_margin, ..cfg.clone() }).unwrap();
         c.step(&m, &samples[0]).unwrap();
         let mut diag = vec![0.0; c.diagnostic_names().len()];
         let n = allocations_in(|| {

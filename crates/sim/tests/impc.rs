@@ -9,8 +9,13 @@ use tdectl_testkit::allocations_in;
 const TS: f64 = 1e-3;
 
 fn impc(split: bool) -> Impc {
+    impc_with(split, None)
+}
+
+fn impc_with(split: bool, tde_margin: Option<tdectl_control::margin::TdeMarginConfig>) -> Impc {
     let mut cfg = ImpcConfig::dissertation(TS, vec![4.0; 3], vec![(-1.1, 1.1); 3], vec![0.8; 3]);
     cfg.split_joints = split;
+    cfg.tde_margin = tde_margin;
     Impc::new(cfg).unwrap()
 }
 
@@ -41,8 +46,10 @@ fn measurement(k: usize) -> Measurement {
 #[test]
 fn a_step_allocates_nothing() {
     let r = JointSinusoid::dissertation_default();
-    for split in [true, false] {
-        let mut c = impc(split);
+    // The dissertation's IMPC, split and dense, and with the TDE-error margin (ours).
+    let margin = Some(tdectl_control::margin::TdeMarginConfig { factor: 1.0, window: 100 });
+    for (split, tde_margin) in [(true, None), (false, None), (true, margin), (false, margin)] {
+        let mut c = impc_with(split, tde_margin);
         let mut sample = r.template();
         reference(&r, 0.0, &mut sample, c.preview());
         let mut diag = vec![0.0; c.diagnostic_names().len()];
@@ -59,7 +66,7 @@ fn a_step_allocates_nothing() {
                 c.diagnostics(&mut diag);
             }
         });
-        assert_eq!(n, 0, "split_joints = {split}");
+        assert_eq!(n, 0, "split_joints = {split}, margin {tde_margin:?}");
         assert!(diag[2] > 0.0 || c.softened_steps() > 0, "constraints were active at some point");
     }
 }

@@ -105,6 +105,7 @@ use crate::impc::{
     check_state_limits, parameter, soft_matrices, Budget, QpMode, SoftConstraints, StepBudget,
 };
 use crate::interface::{Controller, Measurement, QpSnapshot, ReferenceSample};
+use crate::predictive::margin::{TdeMargin, TdeMarginConfig};
 use crate::task::{BoundState, TaskState, Tasks};
 use nalgebra::{DMatrix, DVector};
 use std::ops::Range;
@@ -164,6 +165,9 @@ pub struct HimpcConfig {
     /// Not in the dissertation: the QP work one step may spend over all levels, and the fallback
     /// when it would spend more (module docs, "Budget per step"); off by default.
     pub budget: Budget,
+    /// Not in the dissertation (ours, docs/beyond.md): the joint-limit bounds tightened by the
+    /// measured TDE error ([`crate::predictive::margin`]); `None` (the default) for none.
+    pub tde_margin: Option<TdeMarginConfig>,
 }
 
 impl HimpcConfig {
@@ -194,6 +198,7 @@ impl HimpcConfig {
             joint_damping: None,
             torque_rate: None,
             budget: Budget::default(),
+            tde_margin: None,
         }
     }
 
@@ -327,6 +332,9 @@ pub struct Himpc {
     budget_fallback_steps: usize,
     /// The level (1-based) the budget stopped in the last step, 0 if none.
     budget_level: usize,
+    /// The TDE-error margin of the joint limits (ours), and q̈₀ of the step.
+    margin: Option<TdeMargin>,
+    qdd0: Vec<f64>,
 }
 
 fn qp_error(e: tdectl_qp::InputError) -> ControlError {
@@ -673,6 +681,8 @@ impl Himpc {
             per_qp: cfg.qp.max_iterations,
             budget_fallback_steps: 0,
             budget_level: 0,
+            margin: cfg.tde_margin.map(|m| TdeMargin::new(m, n)).transpose()?,
+            qdd0: vec![0.0; n],
         })
     }
 
@@ -1087,6 +1097,9 @@ impl Controller for Himpc {
     }
 
     fn reset(&mut self) {
+        if let Some(m) = self.margin.as_mut() {
+            m.reset();
+        }
         for l in self.levels.iter_mut() {
             l.solver.reset();
             l.soft_solver.reset();
@@ -1149,18 +1162,26 @@ impl Controller for Himpc {
         // Joint-limit bounds: fixed parts of q̇_t and q_t (β = q̈₀ − ḡτ₀).
         let n_vel = n * nh;
         for a in 0..n {
-            let qdd0 = if self.have_prev { (meas.v[a] - self.v_prev[a]) / dt } else { meas.a[a] };
-            let beta = qdd0 - self.g_bar[a] * meas.tau_prev[a];
+            self.qdd0[a] = if self.have_prev { (meas.v[a] - self.v_prev[a]) / dt } else { meas.a[a] };
+        }
+        if let Some(m) = self.margin.as_mut() {
+            m.observe(&self.qdd0, meas.tau_prev.as_slice(), &self.g_bar);
+        }
+        for a in 0..n {
+            let beta = self.qdd0[a] - self.g_bar[a] * meas.tau_prev[a];
+            let width = self.pos[a].1 - self.pos[a].0;
             for t in 1..=nh {
                 let tf = t as f64;
                 let v_fixed = meas.v[a] + dt * tf * beta;
-                self.l[(t - 1) * n + a] = -self.vel[a] - v_fixed;
-                self.u[(t - 1) * n + a] = self.vel[a] - v_fixed;
+                let dv = self.margin.as_ref().map_or(0.0, |m| m.velocity(a, dt, self.vel[a]));
+                self.l[(t - 1) * n + a] = -self.vel[a] - v_fixed + dv;
+                self.u[(t - 1) * n + a] = self.vel[a] - v_fixed - dv;
                 if t >= 2 {
                     let q_fixed =
                         meas.q[a] + dt * tf * meas.v[a] + dt * dt * beta * (t * (t - 1)) as f64 / 2.0;
-                    self.l[n_vel + (t - 2) * n + a] = self.pos[a].0 - q_fixed;
-                    self.u[n_vel + (t - 2) * n + a] = self.pos[a].1 - q_fixed;
+                    let dq = self.margin.as_ref().map_or(0.0, |m| m.position(a, dt, width));
+                    self.l[n_vel + (t - 2) * n + a] = self.pos[a].0 - q_fixed + dq;
+                    self.u[n_vel + (t - 2) * n + a] = self.pos[a].1 - q_fixed - dq;
                 }
             }
         }
@@ -1237,6 +1258,9 @@ impl Controller for Himpc {
         self.xb_prev.copy_from(&self.bounds.velocity);
         self.v_prev.copy_from_slice(meas.v.as_slice());
         self.have_prev = true;
+        if let Some(m) = self.margin.as_mut() {
+            m.commanded(self.tau.as_slice());
+        }
         Ok(&self.tau)
     }
 

@@ -226,6 +226,9 @@ pub struct ImpcConfig {
     /// Not in the dissertation: the QP work one step may spend, and the fallback when it would
     /// spend more (module docs, "Budget per step"); off by default.
     pub budget: Budget,
+    /// Not in the dissertation (ours, docs/beyond.md): the state bounds tightened by the measured
+    /// TDE error ([`crate::predictive::margin`]); `None` (the default) for none.
+    pub tde_margin: Option<crate::predictive::margin::TdeMarginConfig>,
 }
 
 impl ImpcConfig {
@@ -253,6 +256,7 @@ impl ImpcConfig {
             split_joints: true,
             torque_rate: None,
             budget: Budget::default(),
+            tde_margin: None,
         }
     }
 
@@ -800,6 +804,9 @@ pub struct Impc {
     per_qp: usize,
     /// Steps since reset in which the budget stopped some block.
     budget_fallback_steps: usize,
+    /// The TDE-error margin of the state limits (ours), and q̈₀ of the step.
+    margin: Option<crate::predictive::margin::TdeMargin>,
+    qdd0: Vec<f64>,
 }
 
 pub(crate) fn parameter(field: &str, value: String, reason: &str) -> ControlError {
@@ -954,6 +961,8 @@ impl Impc {
             budget: cfg.budget,
             per_qp: cfg.qp.max_iterations,
             budget_fallback_steps: 0,
+            margin: cfg.tde_margin.map(|m| crate::predictive::margin::TdeMargin::new(m, n)).transpose()?,
+            qdd0: vec![0.0; n],
         })
     }
 
@@ -1083,15 +1092,18 @@ impl Impc {
                     block.f[k * m + b] = s;
                 }
                 // Row bounds minus the fixed part Φᵢz₀ − A^{i−1}Bτ₀ of the predicted state.
+                let width = self.pos[j].1 - self.pos[j].0;
                 for i in 1..nh {
                     let fixed = mp.phi[i] * z0 - mp.a_b[i - 1] * tp;
                     let row = (i - 1) * m + b;
-                    block.l[row] = -self.vel[j] - fixed[1];
-                    block.u[row] = self.vel[j] - fixed[1];
+                    let dv = self.margin.as_ref().map_or(0.0, |mg| mg.velocity(j, self.dt, self.vel[j]));
+                    block.l[row] = -self.vel[j] - fixed[1] + dv;
+                    block.u[row] = self.vel[j] - fixed[1] - dv;
                     if i >= 2 {
                         let row = n_vel + (i - 2) * m + b;
-                        block.l[row] = self.pos[j].0 - fixed[0];
-                        block.u[row] = self.pos[j].1 - fixed[0];
+                        let dq = self.margin.as_ref().map_or(0.0, |mg| mg.position(j, self.dt, width));
+                        block.l[row] = self.pos[j].0 - fixed[0] + dq;
+                        block.u[row] = self.pos[j].1 - fixed[0] - dq;
                     }
                 }
             }
@@ -1111,6 +1123,9 @@ impl Controller for Impc {
     fn reset(&mut self) {
         for b in self.blocks.iter_mut() {
             b.reset();
+        }
+        if let Some(m) = self.margin.as_mut() {
+            m.reset();
         }
         self.plan.fill(0.0);
         self.plan_age.fill(0);
@@ -1142,6 +1157,10 @@ impl Controller for Impc {
                 (meas.q[j] - self.dt * meas.v[j], meas.v[j] - self.dt * meas.a[j])
             };
             self.z0[j] = Vector4::new(meas.q[j], meas.v[j], qp, vp);
+            self.qdd0[j] = (meas.v[j] - vp) / self.dt;
+        }
+        if let Some(m) = self.margin.as_mut() {
+            m.observe(&self.qdd0, meas.tau_prev.as_slice(), &self.g_bar);
         }
         self.form(&meas.tau_prev);
         if self.rate.is_on() {
@@ -1195,6 +1214,9 @@ impl Controller for Impc {
             self.prev_ref.1[j] = self.v_ref[(j, 1)];
         }
         self.have_prev = true;
+        if let Some(m) = self.margin.as_mut() {
+            m.commanded(self.tau.as_slice());
+        }
         Ok(&self.tau)
     }
 

@@ -4,3 +4,4 @@
 
 pub mod himpc;
 pub mod impc;
+pub mod margin;

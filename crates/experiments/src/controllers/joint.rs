@@ -52,6 +52,9 @@ pub struct IbsSpec {
     /// of M̄ each step (a labelled diagnostic, not the dissertation's method).
     #[serde(default)]
     pub tde_inertia: Option<String>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_scale: Option<f64>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -74,7 +77,11 @@ impl ControllerSection for IbsSpec {
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
-        Some(TdeInertiaKeys { tde_inertia: &self.tde_inertia, model: &self.model })
+        Some(TdeInertiaKeys {
+            tde_inertia: &self.tde_inertia,
+            model: &self.model,
+            model_scale: &self.model_scale,
+        })
     }
 }
 
@@ -95,6 +102,9 @@ pub struct TdcSpec {
     /// of M̄ each step (a labelled diagnostic, not the dissertation's method).
     #[serde(default)]
     pub tde_inertia: Option<String>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_scale: Option<f64>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -117,7 +127,11 @@ impl ControllerSection for TdcSpec {
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
-        Some(TdeInertiaKeys { tde_inertia: &self.tde_inertia, model: &self.model })
+        Some(TdeInertiaKeys {
+            tde_inertia: &self.tde_inertia,
+            model: &self.model,
+            model_scale: &self.model_scale,
+        })
     }
 }
 
@@ -168,6 +182,9 @@ pub struct AismcSpec {
     /// of M̄ each step (a labelled diagnostic, not the dissertation's method).
     #[serde(default)]
     pub tde_inertia: Option<String>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_scale: Option<f64>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -214,7 +231,11 @@ impl ControllerSection for AismcSpec {
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
-        Some(TdeInertiaKeys { tde_inertia: &self.tde_inertia, model: &self.model })
+        Some(TdeInertiaKeys {
+            tde_inertia: &self.tde_inertia,
+            model: &self.model,
+            model_scale: &self.model_scale,
+        })
     }
 }
 
@@ -247,6 +268,9 @@ pub struct AsmcSpec {
     /// of M̄ each step (a labelled diagnostic, not the dissertation's method).
     #[serde(default)]
     pub tde_inertia: Option<String>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_scale: Option<f64>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -290,7 +314,11 @@ impl ControllerSection for AsmcKind {
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
-        Some(TdeInertiaKeys { tde_inertia: &self.0.tde_inertia, model: &self.0.model })
+        Some(TdeInertiaKeys {
+            tde_inertia: &self.0.tde_inertia,
+            model: &self.0.model,
+            model_scale: &self.0.model_scale,
+        })
     }
 }
 
@@ -309,7 +337,11 @@ impl ControllerSection for TsmcKind {
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
-        Some(TdeInertiaKeys { tde_inertia: &self.0.tde_inertia, model: &self.0.model })
+        Some(TdeInertiaKeys {
+            tde_inertia: &self.0.tde_inertia,
+            model: &self.0.model,
+            model_scale: &self.0.model_scale,
+        })
     }
 }
 

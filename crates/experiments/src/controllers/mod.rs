@@ -174,6 +174,8 @@ pub struct TdeInertiaKeys<'a> {
     pub tde_inertia: &'a Option<String>,
     /// `controller.model`.
     pub model: &'a Option<String>,
+    /// `controller.model_scale` (ours).
+    pub model_scale: &'a Option<f64>,
 }
 
 /// The TDE inertia a scenario asks for: `None` for M̄ (the dissertation's), or the model whose
@@ -186,6 +188,11 @@ pub(crate) fn tde_inertia_model(
     let Some(keys) = section.tde_inertia_keys() else { return Ok(None) };
     match keys.tde_inertia.as_deref() {
         None | Some("constant") => match keys.model {
+            None if keys.model_scale.is_some() => Err(ExperimentError::Scenario {
+                key: "controller.model_scale".into(),
+                value: format!("{}", keys.model_scale.unwrap_or_default()),
+                reason: "a TDE controller reads `model_scale` only with tde_inertia = \"model\" or \"model_diagonal\"".into(),
+            }),
             None => Ok(None),
             Some(m) => Err(ExperimentError::Scenario {
                 key: "controller.model".into(),
@@ -196,8 +203,19 @@ pub(crate) fn tde_inertia_model(
         Some(kind @ ("model" | "model_diagonal")) => {
             let which = keys.model.as_deref().unwrap_or("nominal");
             let part = if kind == "model" { InertiaPart::Full } else { InertiaPart::Diagonal };
-            let m = baseline_model(keys.model, model, seed)?;
-            let name = if kind == "model" { which.to_string() } else { format!("{which}_diagonal") };
+            let mut m = baseline_model(keys.model, model, seed)?;
+            let mut name = if kind == "model" { which.to_string() } else { format!("{which}_diagonal") };
+            if let Some(a) = *keys.model_scale {
+                if !(a.is_finite() && a > 0.0) {
+                    return Err(ExperimentError::Scenario {
+                        key: "controller.model_scale".into(),
+                        value: format!("{a}"),
+                        reason: "must be positive and finite".into(),
+                    });
+                }
+                m = m.scaled(a, a, 1.0, 1.0)?;
+                name = format!("{name}_x{a}");
+            }
             Ok(Some((TdeModel { model: m, part }, name)))
         }
         Some(other) => Err(ExperimentError::Scenario {
@@ -211,9 +229,13 @@ pub(crate) fn tde_inertia_model(
 /// How the summary names the option: with the exact or the scaled nominal model a diagnostic;
 /// with a perturbed model (a user's identified URDF) the labelled extension of docs/beyond.md.
 pub(crate) fn tde_inertia_label(which: &str) -> String {
-    let (model, part) = match which.strip_suffix("_diagonal") {
+    let (rest, scale) = match which.split_once("_x") {
+        Some((r, a)) => (r, format!(" × {a}")),
+        None => (which, String::new()),
+    };
+    let (model, part) = match rest.strip_suffix("_diagonal") {
         Some(m) => (m, "its diagonal, "),
-        None => (which, ""),
+        None => (rest, ""),
     };
     let kind = if part.is_empty() { "model" } else { "model_diagonal" };
     let what = if model == "perturbed" {
@@ -222,7 +244,7 @@ pub(crate) fn tde_inertia_label(which: &str) -> String {
         "a diagnostic"
     };
     format!(
-        "controller.tde_inertia = \"{kind}\" (model = \"{model}\"): M̂(q) {part}in place of M̄, {what}, not the dissertation's method"
+        "controller.tde_inertia = \"{kind}\" (model = \"{model}\"): M̂(q){scale} {part}in place of M̄, {what}, not the dissertation's method"
     )
 }
 

@@ -7,6 +7,7 @@ use crate::scenario::ScalarOrVec;
 use serde::{Deserialize, Serialize};
 use tdectl_control::himpc::{Himpc, HimpcConfig, JointDamping};
 use tdectl_control::impc::{Budget, Impc, ImpcConfig, SoftConstraints};
+use tdectl_control::margin::TdeMarginConfig;
 use tdectl_control::Controller;
 
 /// `kind = "impc"`: IMPC (3.2)–(3.10), Sec. 3.4.1 values.
@@ -45,10 +46,20 @@ pub struct ImpcSpec {
     /// Most wall time per step in the QPs, µs (none; opt-in: the run is no longer repeatable).
     #[serde(default)]
     pub budget_time_us: Option<f64>,
+    /// Not in the dissertation (ours, docs/beyond.md): the state limits tightened by `factor` ×
+    /// the largest TDE error measured over `tde_margin_window` periods (off).
+    #[serde(default)]
+    pub tde_margin: Option<f64>,
+    /// Periods of that largest error (100).
+    #[serde(default)]
+    pub tde_margin_window: Option<usize>,
     /// `"constant"` (M̄, the dissertation's; default) or `"model"`: M̂(q) of `model` in place
     /// of M̄ each step (a labelled diagnostic, not the dissertation's method).
     #[serde(default)]
     pub tde_inertia: Option<String>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_scale: Option<f64>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -92,6 +103,7 @@ impl ControllerSection for ImpcSpec {
             split_joints: self.split_joints.unwrap_or(d.split_joints),
             torque_rate: c.native_torque_rate()?,
             budget: Budget { iterations: self.budget_iterations, time_us: self.budget_time_us },
+            tde_margin: tde_margin(self.tde_margin, self.tde_margin_window)?,
             ..d
         })?;
         c.tde_wrapped(Box::new(impc), g)
@@ -106,7 +118,11 @@ impl ControllerSection for ImpcSpec {
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
-        Some(TdeInertiaKeys { tde_inertia: &self.tde_inertia, model: &self.model })
+        Some(TdeInertiaKeys {
+            tde_inertia: &self.tde_inertia,
+            model: &self.model,
+            model_scale: &self.model_scale,
+        })
     }
 }
 
@@ -159,10 +175,20 @@ pub struct HimpcSpec {
     /// Most wall time per step in the QPs, µs (none; opt-in: the run is no longer repeatable).
     #[serde(default)]
     pub budget_time_us: Option<f64>,
+    /// Not in the dissertation (ours, docs/beyond.md): the state limits tightened by `factor` ×
+    /// the largest TDE error measured over `tde_margin_window` periods (off).
+    #[serde(default)]
+    pub tde_margin: Option<f64>,
+    /// Periods of that largest error (100).
+    #[serde(default)]
+    pub tde_margin_window: Option<usize>,
     /// `"constant"` (M̄, the dissertation's; default) or `"model"`: M̂(q) of `model` in place
     /// of M̄ each step (a labelled diagnostic, not the dissertation's method).
     #[serde(default)]
     pub tde_inertia: Option<String>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_scale: Option<f64>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -215,6 +241,7 @@ impl HimpcSpec {
             },
             torque_rate: c.native_torque_rate()?,
             budget: Budget { iterations: self.budget_iterations, time_us: self.budget_time_us },
+            tde_margin: tde_margin(self.tde_margin, self.tde_margin_window)?,
             ..d
         };
         let g = cfg.m_bar.iter().map(|m| 1.0 / m).collect();
@@ -249,7 +276,11 @@ impl ControllerSection for HimpcKind {
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
-        Some(TdeInertiaKeys { tde_inertia: &self.0.tde_inertia, model: &self.0.model })
+        Some(TdeInertiaKeys {
+            tde_inertia: &self.0.tde_inertia,
+            model: &self.0.model,
+            model_scale: &self.0.model_scale,
+        })
     }
 }
 
@@ -276,6 +307,23 @@ impl ControllerSection for HiqpKind {
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
-        Some(TdeInertiaKeys { tde_inertia: &self.0.tde_inertia, model: &self.0.model })
+        Some(TdeInertiaKeys {
+            tde_inertia: &self.0.tde_inertia,
+            model: &self.0.model,
+            model_scale: &self.0.model_scale,
+        })
+    }
+}
+
+/// `tde_margin` and `tde_margin_window` (ours): the margin's settings, or none.
+fn tde_margin(factor: Option<f64>, window: Option<usize>) -> ExperimentResult<Option<TdeMarginConfig>> {
+    match (factor, window) {
+        (Some(factor), w) => Ok(Some(TdeMarginConfig { factor, window: w.unwrap_or(100) })),
+        (None, Some(w)) => Err(ExperimentError::Scenario {
+            key: "controller.tde_margin_window".into(),
+            value: format!("{w}"),
+            reason: "needs controller.tde_margin (its factor)".into(),
+        }),
+        (None, None) => Ok(None),
     }
 }

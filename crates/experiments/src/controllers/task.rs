@@ -41,6 +41,9 @@ pub struct TaskBaselineSpec {
     /// in place of M̄ each step (a labelled diagnostic). OSF and HQP refuse it.
     #[serde(default)]
     pub tde_inertia: Option<String>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_scale: Option<f64>,
 }
 
 impl TaskBaselineSpec {
@@ -118,7 +121,11 @@ impl ControllerSection for TdeosfKind {
     }
 
     fn tde_inertia_keys(&self) -> Option<TdeInertiaKeys<'_>> {
-        Some(TdeInertiaKeys { tde_inertia: &self.0.tde_inertia, model: &self.0.model })
+        Some(TdeInertiaKeys {
+            tde_inertia: &self.0.tde_inertia,
+            model: &self.0.model,
+            model_scale: &self.0.model_scale,
+        })
     }
 }
 
