@@ -20,13 +20,19 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAYLOAD = 'plant.payload=[{frame="tcp",mass=0.5}]'
 QUANT = "sensors.quantization=2.181661564992912e-5"
 MODEL = ['controller.tde_inertia="model"', 'controller.model="perturbed"']
+EXT = MODEL + ["controller.model_scale=0.6", "controller.joint_damping=0.1", "controller.tde_margin=2"]
+NO_VEL = ["limits.velocity=1000.0", "limits.allow_beyond_urdf=true"]
 CONFIGS = {
     "literal M̄ (the dissertation's)": [PAYLOAD],
     "M̂(q) perturbed": [PAYLOAD] + MODEL,
     "M̂(q) perturbed + joint damping 0.1 + margin 2": [PAYLOAD] + MODEL + ["controller.joint_damping=0.1", "controller.tde_margin=2"],
-    "M̂(q) perturbed + joint damping 1 + margin 2": [PAYLOAD] + MODEL + ["controller.joint_damping=1.0", "controller.tde_margin=2"],
-    "M̂(q) perturbed, diagonal + joint damping 1 + margin 2": [PAYLOAD, 'controller.tde_inertia="model_diagonal"', 'controller.model="perturbed"', "controller.joint_damping=1.0", "controller.tde_margin=2"],
-    "M̂(q) perturbed + joint damping 1 + margin 2, 1.25e-3° encoders": [PAYLOAD, QUANT] + MODEL + ["controller.joint_damping=1.0", "controller.tde_margin=2"],
+    "0.6·M̂(q) perturbed + joint damping 0.1 + margin 2": [PAYLOAD] + EXT,
+    "0.6·M̂(q) perturbed + joint damping 1 + margin 2": [PAYLOAD] + EXT + ["controller.joint_damping=1.0"],
+    "the same (0.1), 1.25e-3° encoders": [PAYLOAD, QUANT] + EXT,
+    "the same (0.1), diagonal of M̂(q)": [PAYLOAD] + EXT + ['controller.tde_inertia="model_diagonal"'],
+    "the same (0.1), no velocity limits": [PAYLOAD] + EXT + NO_VEL,
+    "the same with joint damping 1, no velocity limits": [PAYLOAD] + EXT + ["controller.joint_damping=1.0"] + NO_VEL,
+    "the same (0.1), hardware plant preset": [PAYLOAD, 'plant.preset="hardware"'] + EXT,
     "M̂ = M exact (diagnostic) + joint damping 0.1 + margin 2": [PAYLOAD, 'controller.tde_inertia="model"', 'controller.model="exact"', "controller.joint_damping=0.1", "controller.tde_margin=2"],
 }
 

@@ -171,3 +171,20 @@ fn bad_law_parameters_are_named() {
     assert!(err(lqr_law(14.0, f64::NAN, qw, 5.0).unwrap_err()).contains("sample_time"));
     assert!(err(lqr_law(14.0, 1e-3, qw, -1.0).unwrap_err()).contains("input_weight"));
 }
+
+#[test]
+fn with_the_terminal_cost_the_receding_horizon_law_is_the_lqrs() {
+    // P of the DARE on the last state of the sum makes the finite horizon's first input the
+    // infinite horizon's: the gains agree, whatever N.
+    let (qw, r) = ([500.0, 10.0, 50.0, 1.0], 5.0);
+    for (g, n) in [(14.0, 15), (32.0, 15), (80.0, 5), (14.0, 2)] {
+        let lqr = tdectl_control::impc::lqr_law(g, 1e-3, qw, r).unwrap();
+        let law = tdectl_control::impc::unconstrained_law_with(g, 1e-3, n, qw, r, true).unwrap();
+        let literal = unconstrained_law(g, 1e-3, n, qw, r).unwrap();
+        for c in 0..4 {
+            let (a, b) = (law.feedback.state_gain[c], lqr.state_gain[c]);
+            assert!((a - b).abs() <= 1e-8 * b.abs().max(1.0), "ḡ {g}, N {n}, gain {c}: {a} vs LQR {b}");
+        }
+        assert!(literal.feedback.position_gain() < 0.2 * lqr.position_gain() || n == 2);
+    }
+}

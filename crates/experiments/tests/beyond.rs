@@ -186,3 +186,30 @@ fn rt4_holds_on_perturbed_models_with_the_extensions_together() {
     assert!(scaled.rms[..3].iter().all(|r| *r < 1e-4), "{:?}", scaled.rms);
     assert_eq!(scaled.violations.velocity.max_excess, 0.0);
 }
+
+#[test]
+fn impc_with_the_terminal_cost_beats_tdc_on_every_joint_of_s1_at_a_tenth_of_its_cost() {
+    let tdc = run("scenarios/ch3/s1-tdc.toml", &[]);
+    let literal = run("scenarios/ch3/s1-impc.toml", &[]);
+    let terminal = run("scenarios/ch3/s1-impc.toml", &["controller.terminal_cost=true"]);
+    let (cost, tdc_cost) = (terminal.cost.joint.unwrap(), tdc.cost.joint.unwrap());
+    eprintln!(
+        "S1 RMS: TDC {:?}, IMPC {:?}, IMPC + P {:?}; cost {tdc_cost:.3} / {:.3} / {cost:.3}",
+        tdc.rms,
+        literal.rms,
+        terminal.rms,
+        literal.cost.joint.unwrap()
+    );
+    for j in 0..3 {
+        assert!(terminal.rms[j] < tdc.rms[j], "joint {j}: {} vs TDC {}", terminal.rms[j], tdc.rms[j]);
+        assert!(terminal.rms[j] < literal.rms[j], "joint {j}");
+    }
+    assert!(cost <= tdc_cost / 10.0, "{cost} vs {tdc_cost}");
+    let dense = run(
+        "scenarios/ch3/s1-impc.toml",
+        &["controller.terminal_cost=true", "controller.split_joints=false"],
+    );
+    for j in 0..3 {
+        assert!((dense.rms[j] / terminal.rms[j] - 1.0).abs() < 0.02, "{:?} vs {:?}", dense.rms, terminal.rms);
+    }
+}

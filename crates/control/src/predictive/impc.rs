@@ -82,6 +82,16 @@
 //! beyond them); a shifted plan's from the measurement of the step that made it, not re-checked
 //! against this one's.
 //!
+//! # Terminal cost (not in the dissertation; ours, docs/beyond.md)
+//!
+//! (3.9a) sums the state cost over z₁ … z_{N−1} (U_{N−1} enters only its R term, so it changes
+//! no state of the sum). With [`ImpcConfig::terminal_cost`] the last of them, z_{N−1}, is
+//! weighted by P, the stabilizing solution of the DARE of (3.5) with the same Q and R, in place
+//! of Q: zᵀPz is the cost-to-go of the infinite-horizon LQR (3.11) from z, stage cost included, so
+//! without active limits the first input is the LQR's (test: the gains agree to 1e-8) — the
+//! literal receding-horizon law's position gain is 0.35–0.56 against the LQR's 8.2–9.4 per
+//! joint (`tdectl impc-law`). The limits stay constraints of the horizon as before.
+//!
 //! # The unconstrained law (analysis)
 //!
 //! Without the limits (3.9c)–(3.9d) the minimiser of (3.9a) is linear in the measured X(k), the
@@ -229,6 +239,9 @@ pub struct ImpcConfig {
     /// Not in the dissertation (ours, docs/beyond.md): the state bounds tightened by the measured
     /// TDE error ([`crate::predictive::margin`]); `None` (the default) for none.
     pub tde_margin: Option<crate::predictive::margin::TdeMarginConfig>,
+    /// Not in the dissertation (ours, docs/beyond.md): the last predicted state weighted by P of
+    /// the DARE of (3.5) with the same Q, R (module docs, "Terminal cost"); off by default.
+    pub terminal_cost: bool,
 }
 
 impl ImpcConfig {
@@ -257,6 +270,7 @@ impl ImpcConfig {
             torque_rate: None,
             budget: Budget::default(),
             tde_margin: None,
+            terminal_cost: false,
         }
     }
 
@@ -307,8 +321,17 @@ fn incremental_model(g_bar: f64, dt: f64) -> (Matrix4<f64>, Vector4<f64>) {
 }
 
 impl JointMaps {
-    /// Condense (3.3)–(3.9) for one joint: z = (q, q̇, q(k−1), q̇(k−1)), weights `qw`, `r`.
-    fn new(g_bar: f64, dt: f64, nh: usize, qw: Vector4<f64>, r: f64) -> Self {
+    /// Condense (3.3)–(3.9) for one joint: z = (q, q̇, q(k−1), q̇(k−1)), weights `qw`, `r`; with
+    /// `terminal` (ours) the last predicted state of the sum, z_{N−1}, weighted by that matrix in
+    /// place of Q (module docs, "Terminal cost").
+    fn new(
+        g_bar: f64,
+        dt: f64,
+        nh: usize,
+        qw: Vector4<f64>,
+        r: f64,
+        terminal: Option<&Matrix4<f64>>,
+    ) -> Self {
         let (a, b) = incremental_model(g_bar, dt);
         let mut phi = vec![Matrix4::identity(); nh + 1];
         let mut a_b = vec![b; nh + 1];
@@ -332,13 +355,18 @@ impl JointMaps {
         let mut cv = DMatrix::zeros(nh - 1, nh);
         let mut cq = DMatrix::zeros(nh - 2, nh);
         // Objective ½UᵀHU + fᵀU = J_N − const, so H and f carry the factor 2 of the squares.
+        let diag = Matrix4::from_diagonal(&qw);
         for i in 1..nh {
-            let qphi = Matrix4::from_diagonal(&qw) * phi[i];
-            let qab = qw.component_mul(&a_b[i - 1]);
+            let w = match terminal {
+                Some(p) if i == nh - 1 => p,
+                _ => &diag,
+            };
+            let qphi = w * phi[i];
+            let qab = w * a_b[i - 1];
             for m in 0..i {
                 let gm = g(i, m);
                 for mm in 0..i {
-                    h[(m, mm)] += 2.0 * gm.dot(&qw.component_mul(&g(i, mm)));
+                    h[(m, mm)] += 2.0 * gm.dot(&(w * g(i, mm)));
                 }
                 let row = 2.0 * gm.transpose() * qphi;
                 for col in 0..4 {
@@ -346,7 +374,7 @@ impl JointMaps {
                 }
                 ftau[m] -= 2.0 * gm.dot(&qab);
                 // −2GᵀQ z_ref,i with z_ref,i = (q_ref,i, q̇_ref,i, q_ref,i−1, q̇_ref,i−1).
-                let wq = 2.0 * gm.component_mul(&qw);
+                let wq = 2.0 * (w * gm);
                 fref[(m, i)] -= wq[0];
                 fref[(m, nh + i)] -= wq[1];
                 fref[(m, i - 1)] -= wq[2];
@@ -482,12 +510,26 @@ pub fn unconstrained_law(
     state_weight: [f64; 4],
     input_weight: f64,
 ) -> ControlResult<UnconstrainedLaw> {
+    unconstrained_law_with(g_bar, sample_time, horizon, state_weight, input_weight, false)
+}
+
+/// [`unconstrained_law`], with the terminal cost of the DARE (ours, module docs, "Terminal
+/// cost") when `terminal`.
+pub fn unconstrained_law_with(
+    g_bar: f64,
+    sample_time: f64,
+    horizon: usize,
+    state_weight: [f64; 4],
+    input_weight: f64,
+    terminal: bool,
+) -> ControlResult<UnconstrainedLaw> {
     check_joint(g_bar, sample_time, &state_weight, input_weight)?;
     if !(2..=200).contains(&horizon) {
         return Err(parameter("horizon", horizon.to_string(), "must be in 2 … 200"));
     }
     let nh = horizon;
-    let maps = JointMaps::new(g_bar, sample_time, nh, Vector4::from(state_weight), input_weight);
+    let p = terminal.then(|| terminal_weight(g_bar, sample_time, state_weight, input_weight)).transpose()?;
+    let maps = JointMaps::new(g_bar, sample_time, nh, Vector4::from(state_weight), input_weight, p.as_ref());
     let chol = maps.h.clone().cholesky().ok_or_else(|| {
         parameter(
             "state_weight",
@@ -513,6 +555,26 @@ pub fn unconstrained_law(
         increment_gain,
         previous_input_gain: -maps.ftau.dot(&y),
     })
+}
+
+/// P of the DARE of one joint's incremental model (3.4)–(3.5) with Q = diag(`state_weight`) and
+/// R = `input_weight`: the infinite-horizon cost-to-go zᵀPz, IMPC's terminal weight when
+/// [`ImpcConfig::terminal_cost`] is on. Allocates; not for a control step.
+pub fn terminal_weight(
+    g_bar: f64,
+    sample_time: f64,
+    state_weight: [f64; 4],
+    input_weight: f64,
+) -> ControlResult<Matrix4<f64>> {
+    check_joint(g_bar, sample_time, &state_weight, input_weight)?;
+    let (a, b) = incremental_model(g_bar, sample_time);
+    let q = DMatrix::from_diagonal(&DVector::from_column_slice(&state_weight));
+    let r = DMatrix::from_element(1, 1, input_weight);
+    let da = DMatrix::from_column_slice(4, 4, a.as_slice());
+    let db = DMatrix::from_column_slice(4, 1, b.as_slice());
+    let sol = crate::riccati::solve_dare(&da, &db, &q, &r)
+        .map_err(|e| parameter("terminal_cost", "DARE of (3.4)".into(), &e.to_string()))?;
+    Ok(Matrix4::from_fn(|i, j| sol.p[(i, j)]))
 }
 
 /// The infinite-horizon LQR of one joint's incremental model (3.4) with the same Q block weights
@@ -922,10 +984,14 @@ impl Impc {
         let w = &cfg.state_weight;
         let maps: Vec<JointMaps> = (0..n)
             .map(|j| {
-                let qw = Vector4::new(w[j], w[n + j], w[2 * n + j], w[3 * n + j]);
-                JointMaps::new(cfg.g_bar[j], dt, nh, qw, cfg.input_weight[j])
+                let qw = [w[j], w[n + j], w[2 * n + j], w[3 * n + j]];
+                let p = cfg
+                    .terminal_cost
+                    .then(|| terminal_weight(cfg.g_bar[j], dt, qw, cfg.input_weight[j]))
+                    .transpose()?;
+                Ok(JointMaps::new(cfg.g_bar[j], dt, nh, Vector4::from(qw), cfg.input_weight[j], p.as_ref()))
             })
-            .collect();
+            .collect::<ControlResult<_>>()?;
         let blocks = if cfg.split_joints {
             (0..n).map(|j| Block::new(vec![j], format!("impc_joint{j}"), &maps, &cfg)).collect()
         } else {

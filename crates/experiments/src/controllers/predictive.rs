@@ -39,6 +39,10 @@ pub struct ImpcSpec {
     /// One QP per joint (true, exact for diagonal ḡ, Q, R) or one dense QP for all (false).
     #[serde(default)]
     pub split_joints: Option<bool>,
+    /// Not in the dissertation (ours, docs/beyond.md): the last predicted state weighted by P of
+    /// the DARE of (3.5) with the same Q and R (false).
+    #[serde(default)]
+    pub terminal_cost: Option<bool>,
     /// Most QP iterations per step, all joints' QPs together (none; not the dissertation's):
     /// a joint whose QP would need more applies its last plan shifted by one step.
     #[serde(default)]
@@ -101,6 +105,7 @@ impl ControllerSection for ImpcSpec {
             },
             qp,
             split_joints: self.split_joints.unwrap_or(d.split_joints),
+            terminal_cost: self.terminal_cost.unwrap_or(false),
             torque_rate: c.native_torque_rate()?,
             budget: Budget { iterations: self.budget_iterations, time_us: self.budget_time_us },
             tde_margin: tde_margin(self.tde_margin, self.tde_margin_window)?,
