@@ -28,9 +28,16 @@ def drive(server, scenario, out, **kw):
     return tdectl.drive(scenario, server.host, str(out), **kw)
 
 
+# The 10 s runs share two cores with the simulator's Python thread: a stall of either of a few
+# tens of milliseconds (measured once in a full test run: 21 cycles) is this machine, not the
+# protocol. They tolerate 100 missed cycles in a row and bound the total instead; the bound on a
+# run of misses is tested on its own below.
+LOADED = {"max_missed_commands": 100}
+
+
 def test_aismc_tracks_a_joint_sinusoid_for_10_s(tmp_path):
     with Fr3Server(initial_q=READY) as srv:
-        s = drive(srv, AISMC, tmp_path / "aismc")
+        s = drive(srv, AISMC, tmp_path / "aismc", **LOADED)
         assert srv.error is None
     assert s["status"] == "ok", s["status_detail"]
     assert s["simulated_time"] == pytest.approx(10.0, abs=2e-3)
@@ -48,7 +55,7 @@ def test_aismc_tracks_a_joint_sinusoid_for_10_s(tmp_path):
 
 def test_himpc_tracks_tcp_position_orientation_and_posture_for_10_s(tmp_path):
     with Fr3Server(initial_q=READY) as srv:
-        s = drive(srv, HIMPC, tmp_path / "himpc")
+        s = drive(srv, HIMPC, tmp_path / "himpc", **LOADED)
         assert srv.error is None
     assert s["status"] == "ok", s["status_detail"]
     d = s["drive"]
