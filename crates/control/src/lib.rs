@@ -36,7 +36,7 @@ mod predictive;
 pub mod rate_limit;
 pub mod task;
 
-pub use joint::{abs, aismc, asmc, computed_torque, ibs, pd, tde, tde_inertia};
+pub use joint::{abs, aismc, asmc, computed_torque, ibs, pd, tde, tde_adaptive, tde_inertia};
 pub use linalg::riccati;
 pub use predictive::{himpc, impc, margin};
 pub use task::{hqp, osf, tdeosf};

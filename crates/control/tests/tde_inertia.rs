@@ -5,7 +5,8 @@ use nalgebra::DVector;
 use tdectl_control::aismc::{Aismc, AismcConfig};
 use tdectl_control::ibs::{Ibs, TdcConfig};
 use tdectl_control::impc::{Impc, ImpcConfig};
-use tdectl_control::tde::WithTdeModel;
+use tdectl_control::tde::{InertiaPart, TdeModel, WithTdeModel};
+use tdectl_control::tde_adaptive::AdaptiveSettings;
 use tdectl_control::tde_inertia::{ModelInertia, ModelInertiaConfig};
 use tdectl_control::{Controller, JointTarget, Measurement, ReferenceSample};
 use tdectl_model::robots;
@@ -41,7 +42,26 @@ fn model_inertia_steps_allocate_nothing() {
     let impc =
         Impc::new(ImpcConfig::dissertation(TS, vec![4.0; 3], vec![(-2.0, 2.0); 3], vec![2.0; 3])).unwrap();
     let cfg = ModelInertiaConfig { g_bar: g, torque_limit: vec![4.0; 3] };
-    let mut wrapped = ModelInertia::new(Box::new(impc), model, cfg).unwrap();
+    let mut wrapped = ModelInertia::new(Box::new(impc), model.clone(), cfg.clone()).unwrap();
+    // The same with the adaptive estimate (ours) and a model's diagonal.
+    let adaptive =
+        || TdeModel { model: model.clone(), part: InertiaPart::Adaptive(AdaptiveSettings::new(3)) };
+    let mut ibs_adaptive = Ibs::tdc(TdcConfig {
+        g_bar: cfg.g_bar.clone(),
+        kp: vec![64.0; 3],
+        kd: vec![16.0; 3],
+        torque_limit: vec![4.0; 3],
+    })
+    .unwrap()
+    .with_tde_model(adaptive())
+    .unwrap();
+    let impc2 =
+        Impc::new(ImpcConfig::dissertation(TS, vec![4.0; 3], vec![(-2.0, 2.0); 3], vec![2.0; 3])).unwrap();
+    let mut wrapped_adaptive = ModelInertia::new(Box::new(impc2), adaptive(), cfg.clone()).unwrap();
+    let mut aismc_diagonal = Aismc::new(AismcConfig::dissertation(TS, vec![4.0; 3]))
+        .unwrap()
+        .with_tde_model(TdeModel { model: model.clone(), part: InertiaPart::Diagonal })
+        .unwrap();
     let mut m = Measurement::zeros(3);
     let mut out = DVector::zeros(3);
     for k in 0..50 {
@@ -57,6 +77,9 @@ fn model_inertia_steps_allocate_nothing() {
         let allocs = allocations_in(|| {
             ibs.step(&m, &r).unwrap();
             aismc.step(&m, &r).unwrap();
+            ibs_adaptive.step(&m, &r).unwrap();
+            aismc_diagonal.step(&m, &r).unwrap();
+            wrapped_adaptive.step(&m, &r).unwrap();
             out.copy_from(wrapped.step(&m, &r).unwrap());
         });
         assert!(k < 2 || allocs == 0, "step {k}: {allocs} allocations");

@@ -12,6 +12,7 @@ use crate::scenario::{
 use crate::tde_tuning::{has_dissertation_m_bar, LazySuggestion, MBarSuggestion, TuningInputs};
 use std::path::{Path, PathBuf};
 use tdectl_control::task::Tasks;
+use tdectl_control::tde::{InertiaPart, TdeModel};
 use tdectl_control::ReferenceSample;
 use tdectl_model::spatial::Vec3;
 use tdectl_model::{robots, Data, Model, Payload};
@@ -785,8 +786,9 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
     let (limits, beyond_urdf) = limits(s, &model)?;
     let template = reference.template();
     let section = s.controller.section();
-    let tde_model = tde_inertia_model(section, &model, s.seed)?;
     let settings = sensor_settings(s, n, &hw)?;
+    let tde_model =
+        with_noise_budget(tde_inertia_model(section, &model, s.seed)?, &settings, &limits.2, s.sample_time)?;
     let inputs = tuning_inputs(s, &model, reference.as_ref(), &q0, &limits, &settings);
     let tde_default = tde_default(s, section, &inputs);
     let context = BuildContext {
@@ -897,6 +899,28 @@ fn tde_default<'a>(
     LazySuggestion::new(applies.then_some(inputs))
 }
 
+/// The adaptive TDE inertia's noise budget from the sensors: M̄ᵢ ≤ β·τ_max,i/σ_q̈,i, β the
+/// suggestion's default budget (5 % RMS of the torque limit), σ_q̈ at least its floor.
+fn with_noise_budget(
+    tde_model: Option<(TdeModel, String)>,
+    sensors: &tdectl_sim::SensorSettings,
+    torque_limit: &[f64],
+    dt: f64,
+) -> ExperimentResult<Option<(TdeModel, String)>> {
+    let Some((mut m, name)) = tde_model else { return Ok(None) };
+    if let InertiaPart::Adaptive(a) = &mut m.part {
+        let sigma = crate::tde_tuning::qdd_noise_std(sensors, dt)?;
+        a.noise_limit = torque_limit
+            .iter()
+            .zip(&sigma)
+            .map(|(t, s)| {
+                crate::tde_tuning::DEFAULT_NOISE_BUDGET * t / s.max(crate::tde_tuning::QDD_NOISE_FLOOR)
+            })
+            .collect();
+    }
+    Ok(Some((m, name)))
+}
+
 /// Build a scenario's model, reference, initial configuration, limits and sensors as a run does,
 /// and call `f` with them and the controller's own M̄ (if it uses TDE; on a robot without the
 /// dissertation's, and none given, the suggestion).
@@ -915,7 +939,8 @@ pub(crate) fn with_tuning_inputs<T>(
     let inputs = tuning_inputs(s, &model, reference.as_ref(), &q0, &limits, &settings);
     let template = reference.template();
     let section = s.controller.section();
-    let tde_model = tde_inertia_model(section, &model, s.seed)?;
+    let tde_model =
+        with_noise_budget(tde_inertia_model(section, &model, s.seed)?, &settings, &limits.2, s.sample_time)?;
     let tde_default = tde_default(s, section, &inputs);
     let context = BuildContext {
         scenario: s,

@@ -213,3 +213,22 @@ fn impc_with_the_terminal_cost_beats_tdc_on_every_joint_of_s1_at_a_tenth_of_its_
         assert!((dense.rms[j] / terminal.rms[j] - 1.0).abs() < 0.02, "{:?} vs {:?}", dense.rms, terminal.rms);
     }
 }
+
+#[test]
+fn the_adaptive_tde_inertia_learns_on_ideal_encoders_and_is_labelled() {
+    let file = "scenarios/ch2/table2.1-ibs.toml";
+    let ideal = ["sensors.quantization=0.0"];
+    let literal = run(file, &ideal);
+    let adaptive = run(file, &[&ideal[..], &["controller.tde_inertia=\"adaptive\""]].concat());
+    eprintln!("Table 2.1 IBS, ideal encoders: RMS {:?} → {:?} adaptive", literal.rms, adaptive.rms);
+    assert_eq!(adaptive.controller, format!("{}+mhat_adaptive", literal.controller));
+    assert!(adaptive.diagnostic_options[0].contains("estimated online"), "{:?}", adaptive.diagnostic_options);
+    assert_eq!(adaptive.status, "ok");
+    for j in 0..3 {
+        assert!(adaptive.rms[j] < 0.8 * literal.rms[j], "joint {j}: {:?} vs {:?}", adaptive.rms, literal.rms);
+    }
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(file);
+    let o = vec!["controller.tde_inertia=\"adaptive\"".to_string(), "controller.model=\"exact\"".to_string()];
+    let e = check_scenario(&load_scenario(&path, &o).unwrap()).unwrap_err().to_string();
+    assert!(e.contains("controller.tde_inertia") && e.contains("uses no model"), "{e}");
+}

@@ -265,6 +265,7 @@ impl Controller for Aismc {
     }
 
     fn reset(&mut self) {
+        self.tde.reset();
         self.started = false;
         self.integral.fill(0.0);
         self.integrand.fill(0.0);

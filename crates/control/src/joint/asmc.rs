@@ -212,6 +212,7 @@ impl Controller for Asmc {
     }
 
     fn reset(&mut self) {
+        self.tde.reset();
         self.integral.fill(0.0);
         self.s.fill(0.0);
         self.k_hat.copy_from_slice(&self.k0);

@@ -130,6 +130,7 @@ impl Controller for Ibs {
     }
 
     fn reset(&mut self) {
+        self.tde.reset();
         self.tau.fill(0.0);
         self.v_prev.fill(0.0);
         self.tde_error.fill(0.0);

@@ -9,4 +9,5 @@ pub mod computed_torque;
 pub mod ibs;
 pub mod pd;
 pub mod tde;
+pub mod tde_adaptive;
 pub mod tde_inertia;

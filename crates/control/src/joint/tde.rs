@@ -8,6 +8,7 @@
 use crate::common::check_positive;
 use crate::error::{ControlError, ControlResult};
 use crate::interface::Measurement;
+use crate::tde_adaptive::{AdaptiveInertia, AdaptiveSettings};
 use nalgebra::{DMatrix, DVector};
 use tdectl_model::{crba, Data, Model};
 
@@ -20,18 +21,21 @@ pub struct Tde {
     g_bar: DVector<f64>,
     /// M̄ = ḡ⁻¹.
     m_bar: DVector<f64>,
-    /// M̂(q) in place of M̄, when set.
-    model: Option<Box<ModelInertiaState>>,
+    /// M̂(q) or the adaptive estimate in place of M̄, when set.
+    model: Option<Realiser>,
 }
 
-/// Which part of M̂(q) realises the increments.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+/// What realises the increments in place of the constant M̄.
+#[derive(Clone, Debug, PartialEq, Default)]
 pub enum InertiaPart {
-    /// The whole matrix.
+    /// The whole matrix M̂(q).
     #[default]
     Full,
     /// Its diagonal only: a configuration-aware M̄(q), decoupled as the dissertation's is.
     Diagonal,
+    /// No model: a diagonal M̄ estimated online from the increments
+    /// ([`crate::tde_adaptive`]); the model is not read.
+    Adaptive(AdaptiveSettings),
 }
 
 /// A model whose M̂(q) (or its diagonal) realises a TDE controller's increments in place of M̄.
@@ -50,11 +54,18 @@ impl From<Model> for TdeModel {
     }
 }
 
+/// What realises the increments: a model's M̂(q) (or its diagonal), or the adaptive estimate.
+#[derive(Clone, Debug)]
+enum Realiser {
+    Model(Box<ModelInertiaState>),
+    Adaptive(Box<AdaptiveInertia>),
+}
+
 /// The model whose M̂(q) realises the increments, with its preallocated buffers.
 #[derive(Clone, Debug)]
 struct ModelInertiaState {
     model: Model,
-    part: InertiaPart,
+    diagonal: bool,
     data: Data,
     /// v − q̈₀ (+ ḡ τ_extra): the change of acceleration to realise.
     dv: DVector<f64>,
@@ -80,14 +91,43 @@ impl Tde {
                 reason: format!("the controller has {} joints", self.nv()),
             });
         }
-        let data = Data::new(&model);
-        self.model = Some(Box::new(ModelInertiaState { model, part, data, dv: DVector::zeros(self.nv()) }));
+        self.model = Some(match part {
+            InertiaPart::Adaptive(settings) => {
+                let m0: Vec<f64> = self.m_bar.iter().copied().collect();
+                Realiser::Adaptive(Box::new(AdaptiveInertia::new(settings, &m0)?))
+            }
+            part => {
+                let data = Data::new(&model);
+                let diagonal = part == InertiaPart::Diagonal;
+                Realiser::Model(Box::new(ModelInertiaState {
+                    model,
+                    diagonal,
+                    data,
+                    dv: DVector::zeros(self.nv()),
+                }))
+            }
+        });
         Ok(self)
     }
 
-    /// Whether M̂(q) of a model realises the increments.
+    /// Whether M̂(q) of a model (or the adaptive estimate) realises the increments.
     pub fn uses_model(&self) -> bool {
         self.model.is_some()
+    }
+
+    /// The adaptive estimate's M̄ per joint, when it realises the increments.
+    pub fn adaptive_m_bar(&self) -> Option<&[f64]> {
+        match &self.model {
+            Some(Realiser::Adaptive(a)) => Some(a.m_bar()),
+            _ => None,
+        }
+    }
+
+    /// Forget what the adaptive estimate learned (a controller's reset).
+    pub fn reset(&mut self) {
+        if let Some(Realiser::Adaptive(a)) = self.model.as_mut() {
+            a.reset();
+        }
     }
 
     /// τ = τ₀ + M̄ (v − q̈₀) + Σ τ_extra into `tau` ((2.3), (A.7)), where each τ_extra is a
@@ -101,14 +141,29 @@ impl Tde {
         extra: &[&DVector<f64>],
         tau: &mut DVector<f64>,
     ) -> ControlResult<()> {
-        let Some(st) = self.model.as_mut() else {
-            for i in 0..tau.len() {
-                tau[i] = meas.tau_prev[i] + self.m_bar[i] * (v[i] - meas.a[i]);
-                for e in extra {
-                    tau[i] += e[i];
+        let st = match self.model.as_mut() {
+            None => {
+                for i in 0..tau.len() {
+                    tau[i] = meas.tau_prev[i] + self.m_bar[i] * (v[i] - meas.a[i]);
+                    for e in extra {
+                        tau[i] += e[i];
+                    }
                 }
+                return Ok(());
             }
-            return Ok(());
+            Some(Realiser::Adaptive(ad)) => {
+                ad.observe(meas.a.as_slice(), meas.tau_prev.as_slice());
+                let m = ad.m_bar();
+                for i in 0..tau.len() {
+                    let mut dv = v[i] - meas.a[i];
+                    for e in extra {
+                        dv += self.g_bar[i] * e[i];
+                    }
+                    tau[i] = meas.tau_prev[i] + m[i] * dv;
+                }
+                return Ok(());
+            }
+            Some(Realiser::Model(st)) => st,
         };
         for i in 0..tau.len() {
             st.dv[i] = v[i] - meas.a[i];
@@ -119,9 +174,10 @@ impl Tde {
         let m: &DMatrix<f64> = crba(&st.model, &mut st.data, meas.q.as_slice())?;
         for i in 0..tau.len() {
             tau[i] = meas.tau_prev[i]
-                + match st.part {
-                    InertiaPart::Full => (0..tau.len()).map(|k| m[(i, k)] * st.dv[k]).sum::<f64>(),
-                    InertiaPart::Diagonal => m[(i, i)] * st.dv[i],
+                + if st.diagonal {
+                    m[(i, i)] * st.dv[i]
+                } else {
+                    (0..tau.len()).map(|k| m[(i, k)] * st.dv[k]).sum::<f64>()
                 };
         }
         Ok(())

@@ -77,6 +77,7 @@ impl Controller for ModelInertia {
     }
 
     fn reset(&mut self) {
+        self.tde.reset();
         self.inner.reset();
         self.increment.fill(0.0);
         self.tau.fill(0.0);

@@ -116,6 +116,7 @@ impl Controller for Tdeosf {
     }
 
     fn reset(&mut self) {
+        self.tde.reset();
         self.tau.fill(0.0);
         self.clamped = false;
         self.prio.conditioning.fill(f64::NAN);

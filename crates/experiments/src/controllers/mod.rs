@@ -200,6 +200,17 @@ pub(crate) fn tde_inertia_model(
                 reason: "a TDE controller reads `model` only with tde_inertia = \"model\" or \"model_diagonal\"".into(),
             }),
         },
+        Some("adaptive") => {
+            if let Some(m) = keys.model.as_deref().or(keys.model_scale.map(|_| "model_scale")) {
+                return Err(ExperimentError::Scenario {
+                    key: "controller.tde_inertia".into(),
+                    value: "\"adaptive\"".into(),
+                    reason: format!("uses no model: drop `{m}`"),
+                });
+            }
+            let part = InertiaPart::Adaptive(tdectl_control::tde_adaptive::AdaptiveSettings::new(model.nv()));
+            Ok(Some((TdeModel { model: model.clone(), part }, "adaptive".into())))
+        }
         Some(kind @ ("model" | "model_diagonal")) => {
             let which = keys.model.as_deref().unwrap_or("nominal");
             let part = if kind == "model" { InertiaPart::Full } else { InertiaPart::Diagonal };
@@ -221,7 +232,7 @@ pub(crate) fn tde_inertia_model(
         Some(other) => Err(ExperimentError::Scenario {
             key: "controller.tde_inertia".into(),
             value: format!("\"{other}\""),
-            reason: "expected \"constant\" (M̄, the dissertation's), \"model\" (M̂(q) of `model`) or \"model_diagonal\" (its diagonal)".into(),
+            reason: "expected \"constant\" (M̄, the dissertation's), \"model\" (M̂(q) of `model`), \"model_diagonal\" (its diagonal) or \"adaptive\" (M̄ estimated online)".into(),
         }),
     }
 }
@@ -229,6 +240,9 @@ pub(crate) fn tde_inertia_model(
 /// How the summary names the option: with the exact or the scaled nominal model a diagnostic;
 /// with a perturbed model (a user's identified URDF) the labelled extension of docs/beyond.md.
 pub(crate) fn tde_inertia_label(which: &str) -> String {
+    if which == "adaptive" {
+        return "controller.tde_inertia = \"adaptive\": M̄ estimated online from the increments (RLS, projected), an extension (ours, docs/beyond.md), not the dissertation's method".into();
+    }
     let (rest, scale) = match which.split_once("_x") {
         Some((r, a)) => (r, format!(" × {a}")),
         None => (which, String::new()),
