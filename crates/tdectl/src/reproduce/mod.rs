@@ -15,6 +15,7 @@
 //! functions live in one module per chapter (`ch2`, `ch3`, `ch4`); the report's parts and writers
 //! in `report`. Adding an experiment is adding its two functions and its entry.
 
+mod beyond;
 mod ch2;
 mod ch3;
 mod ch4;
@@ -187,6 +188,15 @@ const EXPERIMENTS: &[Experiment] = &[
         analysis: ("plant.md", "The dissertation's experiments"),
         jobs: hardware::jobs,
         evaluate: hardware::evaluate,
+    },
+    Experiment {
+        id: "beyond",
+        title:
+            "Beyond the dissertation: the extensions beside the literal method (ours, not the dissertation's)",
+        source: "Sec. 5.2's outlook: RT4, Ch. 3 S1 and S4, Table 2.1",
+        analysis: ("beyond.md", "Beyond the dissertation"),
+        jobs: beyond::jobs,
+        evaluate: beyond::evaluate,
     },
 ];
 
@@ -468,7 +478,7 @@ mod tests {
 
     /// The experiments that are ours, not the dissertation's: they measure and make no claim of
     /// it (no headline claim rests on them).
-    const OURS: &[&str] = &["hardware"];
+    const OURS: &[&str] = &["hardware", "beyond"];
 
     #[test]
     fn every_experiment_is_registered_once_with_runs_of_its_own_names() {
@@ -480,7 +490,7 @@ mod tests {
                 assert!(jobs[..k].iter().all(|o| o.name != j.name), "{}: run {} twice", x.id, j.name);
             }
         }
-        assert_eq!(EXPERIMENTS.len(), 15);
+        assert_eq!(EXPERIMENTS.len(), 16);
         assert!(OURS.iter().all(|id| EXPERIMENTS.iter().any(|x| x.id == *id)));
     }
 
