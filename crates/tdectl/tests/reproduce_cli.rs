@@ -77,7 +77,7 @@ fn quick_reproduction_writes_a_complete_report() {
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(results["quick"], true);
     let exps = results["experiments"].as_array().unwrap();
-    assert_eq!(exps.len(), 15);
+    assert_eq!(exps.len(), 16);
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     let md = std::fs::read_to_string(out.join("index.md")).unwrap();
     assert!(html.contains("Quick mode") && md.contains("Quick mode"), "quick mode said on the pages");
@@ -99,6 +99,13 @@ fn quick_reproduction_writes_a_complete_report() {
                 "hardware: a row per base run and per group"
             );
             assert!(md.contains("IMPC keeps its position limit"), "hardware: Scenario 3's limit row");
+        } else if id == "beyond" {
+            // Ours too: each extension beside the literal method, measured.
+            assert!(tables.iter().all(|t| t["judged"] == false), "beyond judges nothing");
+            let rows =
+                tables.iter().find(|t| t["key"] == "runs").map_or(0, |t| t["rows"].as_array().unwrap().len());
+            assert_eq!(rows, 11, "beyond: a row per run");
+            assert!(md.contains("IMPC + terminal cost (ours)"), "beyond: labelled ours");
         } else {
             assert!(tables.iter().any(|t| t["judged"] == true), "{id} has a judged table");
         }
@@ -120,7 +127,7 @@ fn quick_reproduction_writes_a_complete_report() {
                 }
             }
         }
-        if id != "hardware" {
+        if id != "hardware" && id != "beyond" {
             assert!(page.contains("<th>rule</th><th>verdict</th>"), "{id}: rule and verdict columns");
         }
         assert!(!page.contains(">agrees<") && !page.contains(">differs<"), "{id}: the old vocabulary");
