@@ -1056,18 +1056,21 @@ impl Prediction<'_> {
         for s in 0..nh {
             for s2 in s..nh {
                 for a in 0..n {
-                    for b in 0..n {
+                    // A diagonal block's upper triangle, mirrored: H stays exactly symmetric.
+                    for b in if s == s2 { a..n } else { 0..n } {
+                        // In a diagonal block the larger joint index first (the order its lower
+                        // entry is formed in).
+                        let (x, y) = if s == s2 { (b, a) } else { (a, b) };
                         let mut v = 0.0;
                         for (k, row) in rows.clone().enumerate() {
-                            v += self.g[(row, a)]
+                            v += self.g[(row, x)]
                                 * ww[(s * nh + s2) * m + k]
-                                * self.g[(row, b)]
+                                * self.g[(row, y)]
                                 * self.weight[row];
                         }
                         let v = 2.0 * q_w * v;
                         h[(s * n + a, s2 * n + b)] += v;
-                        // The diagonal blocks are visited whole; the others mirrored.
-                        if s != s2 {
+                        if s != s2 || a != b {
                             h[(s2 * n + b, s * n + a)] += v;
                         }
                     }
