@@ -180,7 +180,7 @@ pub fn drive_scenario(loaded: &LoadedScenario, opts: &DriveOptions) -> Experimen
     let mut state = RobotState::default();
     check_start(&mut robot, &mut state, cl.plant.q(), cl.reference.as_ref(), &template, set)?;
 
-    let mut lp = Loop::new(n, &template, cl.controller.preview(), set);
+    let mut lp = Loop::new(n, &template, cl.controller.preview(), set, s.duration);
     cl.controller.reset();
     robot.start_torque_control()?;
     let wall = Instant::now();
@@ -309,7 +309,9 @@ struct Loop {
 }
 
 impl Loop {
-    fn new(n: usize, template: &ReferenceSample, preview: usize, set: &DriveSettings) -> Self {
+    fn new(n: usize, template: &ReferenceSample, preview: usize, set: &DriveSettings, duration: f64) -> Self {
+        // Room for every cycle of the run and its ramp: the loop pushes without reallocating.
+        let cycles = (duration / 1e-3) as usize + (set.ramp_time / 1e-3) as usize + 100;
         let mut sample = template.clone();
         sample.preview = vec![template.clone(); preview];
         Self {
@@ -324,8 +326,8 @@ impl Loop {
             v_now: vec![0.0; n],
             zeros: vec![0.0; n],
             diagnostics: Vec::new(),
-            cycles: Vec::with_capacity(1 << 16),
-            responses: Vec::with_capacity(1 << 16),
+            cycles: Vec::with_capacity(cycles),
+            responses: Vec::with_capacity(cycles),
             set: set.clone(),
         }
     }
