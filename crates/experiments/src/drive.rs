@@ -6,12 +6,11 @@
 //! `summary.json` are `run`'s, with the robot's measurements in place of the plant's truth, and
 //! a `drive` section on the connection.
 
-use crate::build::{build, input_files, Parts};
+use crate::build::{build, input_files};
 use crate::error::{ExperimentError, ExperimentResult};
-use crate::health::HealthInputs;
 use crate::outputs::write_outputs;
 use crate::record::Recorder;
-use crate::runner::{assess, summarize, BuildNotes};
+use crate::runner::conclude;
 use crate::scenario::LoadedScenario;
 use crate::summary::Summary;
 use serde::Serialize;
@@ -120,22 +119,8 @@ pub struct DriveStats {
 /// start checks) write nothing.
 pub fn drive_scenario(loaded: &LoadedScenario, opts: &DriveOptions) -> ExperimentResult<Summary> {
     let s = &loaded.scenario;
-    let Parts {
-        model,
-        mut cl,
-        controller_name,
-        diag_names,
-        template,
-        infos,
-        limits,
-        cost_tasks,
-        tde_m_bar,
-        m_bar_suggested,
-        diagnostic_options,
-        limits_beyond_urdf,
-        model_warnings,
-    } = build(loaded)?;
-    let n = model.nv();
+    let mut parts = build(loaded)?;
+    let n = parts.model.nv();
     if n != 7 {
         return Err(ExperimentError::Scenario {
             key: "robot".into(),
@@ -153,7 +138,15 @@ pub fn drive_scenario(loaded: &LoadedScenario, opts: &DriveOptions) -> Experimen
     let set = &opts.settings;
     check_settings(set)?;
     let out = OutputDir::create(&opts.out_dir, "run", &input_files(loaded))?;
-    let mut rec = Recorder::new(s, &model, &limits, &template, &infos, cost_tasks.as_ref(), &diag_names);
+    let mut rec = Recorder::new(
+        s,
+        &parts.model,
+        &parts.limits,
+        &parts.template,
+        &parts.infos,
+        parts.cost_tasks.as_ref(),
+        &parts.diag_names,
+    );
 
     let mut robot = Robot::connect(&opts.host, &ClientSettings::default())?;
     let mut stats = DriveStats {
@@ -178,39 +171,29 @@ pub fn drive_scenario(loaded: &LoadedScenario, opts: &DriveOptions) -> Experimen
         upper_force_nominal: [20.0, 20.0, 20.0, 25.0, 25.0, 25.0],
     })?;
     let mut state = RobotState::default();
-    check_start(&mut robot, &mut state, cl.plant.q(), cl.reference.as_ref(), &template, set)?;
+    check_start(
+        &mut robot,
+        &mut state,
+        parts.cl.plant.q(),
+        parts.cl.reference.as_ref(),
+        &parts.template,
+        set,
+    )?;
 
-    let mut lp = Loop::new(n, &template, cl.controller.preview(), set, s.duration);
-    cl.controller.reset();
+    let mut lp = Loop::new(n, &parts.template, parts.cl.controller.preview(), set, s.duration);
+    parts.cl.controller.reset();
     robot.start_torque_control()?;
     let wall = Instant::now();
-    let status = lp.run(&mut robot, &mut state, &mut cl, &limits.2, s.duration, &mut rec, &mut stats);
+    let status =
+        lp.run(&mut robot, &mut state, &mut parts.cl, &parts.limits.2, s.duration, &mut rec, &mut stats);
     let wall_time_s = wall.elapsed().as_secs_f64();
     let status = status?;
     stats.final_speed = state.dq.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
     stats.cycle_us = crate::metrics::StepTimes::from_ns(&mut lp.cycles);
     stats.response_us = crate::metrics::StepTimes::from_ns(&mut lp.responses);
-    let mut summary =
-        summarize(loaded, controller_name, &mut rec, status, &cl.settings, &diag_names, wall_time_s);
-    let log = rec.log;
-    let health = HealthInputs {
-        model: &model,
-        payload_events: &cl.payload_events,
-        position_limits: &limits.0,
-        velocity_limits: &limits.1,
-        torque_limits: &limits.2,
-        m_bar: tde_m_bar.as_deref(),
-        template: &template,
-        log: &log,
-        spec: &s.health,
-    };
-    assess(
-        &mut summary,
-        &health,
-        BuildNotes { diagnostic_options, limits_beyond_urdf, m_bar_suggested, model_warnings },
-    );
+    let (mut summary, log) = conclude(loaded, &parts, rec, status, wall_time_s);
     summary.drive = Some(stats);
-    write_outputs(&summary, &log, &template, &diag_names, opts.plots, out)?;
+    write_outputs(&summary, &log, &parts.template, &parts.diag_names, opts.plots, out)?;
     Ok(summary)
 }
 

@@ -73,22 +73,16 @@ pub fn run_scenario_with_log(loaded: &LoadedScenario) -> ExperimentResult<(Summa
 
 fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<(Summary, RunLog)> {
     let s = &loaded.scenario;
-    let Parts {
-        model,
-        mut cl,
-        controller_name,
-        diag_names,
-        template,
-        infos,
-        limits,
-        cost_tasks,
-        tde_m_bar,
-        m_bar_suggested,
-        diagnostic_options,
-        limits_beyond_urdf,
-        model_warnings,
-    } = build(loaded)?;
-    let mut rec = Recorder::new(s, &model, &limits, &template, &infos, cost_tasks.as_ref(), &diag_names);
+    let mut parts = build(loaded)?;
+    let mut rec = Recorder::new(
+        s,
+        &parts.model,
+        &parts.limits,
+        &parts.template,
+        &parts.infos,
+        parts.cost_tasks.as_ref(),
+        &parts.diag_names,
+    );
     // Refuse an output that would replace what tdectl did not write before anything runs.
     let inputs = input_files(loaded);
     let (out, mut dump) = match opts {
@@ -102,7 +96,7 @@ fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<(
 
     let mut failure: Option<ExperimentError> = None;
     let wall = Instant::now();
-    let status = cl.run(|r: &StepRecord| {
+    let status = parts.cl.run(|r: &StepRecord| {
         if failure.is_some() {
             return;
         }
@@ -129,31 +123,14 @@ fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<(
             key: "--dump-qp".into(),
             value: format!("steps {}", w.range()),
             reason: format!(
-                "controller {controller_name} solved no QP in those steps (only QP-based controllers have QPs to dump)"
+                "controller {} solved no QP in those steps (only QP-based controllers have QPs to dump)",
+                parts.controller_name
             ),
         });
     }
-    let mut summary =
-        summarize(loaded, controller_name, &mut rec, status, &cl.settings, &diag_names, wall_time_s);
-    let log = rec.log;
-    let health = HealthInputs {
-        model: &model,
-        payload_events: &cl.payload_events,
-        position_limits: &limits.0,
-        velocity_limits: &limits.1,
-        torque_limits: &limits.2,
-        m_bar: tde_m_bar.as_deref(),
-        template: &template,
-        log: &log,
-        spec: &s.health,
-    };
-    assess(
-        &mut summary,
-        &health,
-        BuildNotes { diagnostic_options, limits_beyond_urdf, m_bar_suggested, model_warnings },
-    );
+    let (summary, log) = conclude(loaded, &parts, rec, status, wall_time_s);
     if let Some((out, plots)) = out {
-        write_outputs(&summary, &log, &template, &diag_names, plots, out)?;
+        write_outputs(&summary, &log, &parts.template, &parts.diag_names, plots, out)?;
     }
     if let Some(w) = dump {
         w.finish()?;
@@ -161,28 +138,49 @@ fn run(loaded: &LoadedScenario, opts: Option<&RunOptions>) -> ExperimentResult<(
     Ok((summary, log))
 }
 
-/// What the build found that a summary states as it is: the labelled diagnostic options, the
-/// limits beyond the URDF's, the suggested M̄, the URDF's warnings.
-pub(crate) struct BuildNotes {
-    pub(crate) diagnostic_options: Vec<String>,
-    pub(crate) limits_beyond_urdf: Vec<String>,
-    pub(crate) m_bar_suggested: Option<crate::tde_tuning::MBarSuggestion>,
-    pub(crate) model_warnings: Vec<String>,
-}
-
-/// Assess a finished run's summary on its log (`limits_violated` ends an ok run; the rest warns)
-/// and add the build's notes.
-pub(crate) fn assess(summary: &mut Summary, health: &HealthInputs, notes: BuildNotes) {
-    let (violated, warnings) = crate::health::assess(summary, health);
+/// A finished loop's summary over its `parts`, assessed on the recorder's log
+/// (`limits_violated` ends an ok run; the rest warns), with what the build found that a summary
+/// states as it is (the labelled diagnostic options, the limits beyond the URDF's, the suggested
+/// M̄, the URDF's warnings); and the log. For a run and for a drive on a robot alike.
+pub(crate) fn conclude(
+    loaded: &LoadedScenario,
+    parts: &Parts,
+    mut rec: Recorder,
+    status: LoopStatus,
+    wall_time_s: f64,
+) -> (Summary, RunLog) {
+    let mut summary = summarize(
+        loaded,
+        parts.controller_name.clone(),
+        &mut rec,
+        status,
+        &parts.cl.settings,
+        &parts.diag_names,
+        wall_time_s,
+    );
+    let log = rec.log;
+    let health = HealthInputs {
+        model: &parts.model,
+        payload_events: &parts.cl.payload_events,
+        position_limits: &parts.limits.0,
+        velocity_limits: &parts.limits.1,
+        torque_limits: &parts.limits.2,
+        m_bar: parts.tde_m_bar.as_deref(),
+        template: &parts.template,
+        log: &log,
+        spec: &loaded.scenario.health,
+    };
+    let (violated, warnings) = crate::health::assess(&summary, &health);
     if let Some(detail) = violated {
         summary.status = "limits_violated".into();
         summary.status_detail = Some(detail);
     }
     summary.warnings = warnings;
-    summary.diagnostic_options = notes.diagnostic_options;
-    summary.limits_beyond_urdf = notes.limits_beyond_urdf;
-    summary.m_bar_suggested = notes.m_bar_suggested;
-    summary.model_warnings = notes.model_warnings;
+    summary.diagnostic_options = parts.diagnostic_options.clone();
+    summary.limits_beyond_urdf = parts.limits_beyond_urdf.clone();
+    summary.m_bar_suggested = parts.m_bar_suggested.clone();
+    summary.model_warnings = parts.model_warnings.clone();
+    (summary, log)
 }
 
 /// The summary of a finished closed loop, before its health is assessed.
