@@ -566,15 +566,27 @@ pub fn terminal_weight(
     state_weight: [f64; 4],
     input_weight: f64,
 ) -> ControlResult<Matrix4<f64>> {
+    let sol = joint_dare(g_bar, sample_time, state_weight, input_weight, "terminal_cost")?;
+    Ok(Matrix4::from_fn(|i, j| sol.p[(i, j)]))
+}
+
+/// The stabilizing solution of the DARE of one joint's incremental model (3.4) with
+/// Q = diag(`state_weight`) and R = `input_weight`, checked; its failure named as `field`.
+fn joint_dare(
+    g_bar: f64,
+    sample_time: f64,
+    state_weight: [f64; 4],
+    input_weight: f64,
+    field: &str,
+) -> ControlResult<crate::riccati::RiccatiSolution> {
     check_joint(g_bar, sample_time, &state_weight, input_weight)?;
     let (a, b) = incremental_model(g_bar, sample_time);
     let q = DMatrix::from_diagonal(&DVector::from_column_slice(&state_weight));
     let r = DMatrix::from_element(1, 1, input_weight);
     let da = DMatrix::from_column_slice(4, 4, a.as_slice());
     let db = DMatrix::from_column_slice(4, 1, b.as_slice());
-    let sol = crate::riccati::solve_dare(&da, &db, &q, &r)
-        .map_err(|e| parameter("terminal_cost", "DARE of (3.4)".into(), &e.to_string()))?;
-    Ok(Matrix4::from_fn(|i, j| sol.p[(i, j)]))
+    crate::riccati::solve_dare(&da, &db, &q, &r)
+        .map_err(|e| parameter(field, "DARE of (3.4)".into(), &e.to_string()))
 }
 
 /// The infinite-horizon LQR of one joint's incremental model (3.4) with the same Q block weights
@@ -586,14 +598,8 @@ pub fn lqr_law(
     state_weight: [f64; 4],
     input_weight: f64,
 ) -> ControlResult<FeedbackLaw> {
-    check_joint(g_bar, sample_time, &state_weight, input_weight)?;
+    let sol = joint_dare(g_bar, sample_time, state_weight, input_weight, "lqr")?;
     let (a, b) = incremental_model(g_bar, sample_time);
-    let q = DMatrix::from_diagonal(&DVector::from_column_slice(&state_weight));
-    let r = DMatrix::from_element(1, 1, input_weight);
-    let da = DMatrix::from_column_slice(4, 4, a.as_slice());
-    let db = DMatrix::from_column_slice(4, 1, b.as_slice());
-    let sol = crate::riccati::solve_dare(&da, &db, &q, &r)
-        .map_err(|e| parameter("lqr", "DARE of (3.4)".into(), &e.to_string()))?;
     let k = Vector4::from_fn(|c, _| sol.k[(0, c)]);
     FeedbackLaw::new(&a, &b, k, sample_time)
 }
