@@ -1,7 +1,7 @@
 //! `tdectl drive`: a scenario's controller on a Franka robot over its network protocol
 //! (docs/hardware.md). `--probe` connects, prints the robot's state and disconnects.
 
-use crate::run::{describe, healthy, to_cli};
+use crate::run::{to_cli, RunFlags};
 use crate::{CliError, Outcome};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -24,18 +24,8 @@ pub struct Args {
     /// Output directory (default runs/<scenario name>-drive/), as `run`'s.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Override a scenario key, e.g. --set duration=5 (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// Print the summary as JSON.
-    #[arg(long)]
-    json: bool,
-    /// Exit with code 1 when the run has any warning.
-    #[arg(long)]
-    strict: bool,
-    /// Skip the PNG plots.
-    #[arg(long)]
-    no_plots: bool,
+    #[command(flatten)]
+    flags: RunFlags,
     /// No robot state for this long ends the run (StopMove), ms.
     #[arg(long, default_value_t = DriveSettings::default().state_timeout_ms)]
     state_timeout_ms: f64,
@@ -97,7 +87,7 @@ pub fn run(args: &Args) -> Result<Outcome, CliError> {
         return probe(&args.franka);
     }
     let scenario = args.scenario.as_ref().expect("clap requires it without --probe");
-    let loaded = load_scenario(scenario, &args.set).map_err(to_cli)?;
+    let loaded = load_scenario(scenario, &args.flags.set).map_err(to_cli)?;
     let out =
         args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-drive", loaded.name)));
     let settings = DriveSettings {
@@ -114,13 +104,12 @@ pub fn run(args: &Args) -> Result<Outcome, CliError> {
         },
         recover: args.recover,
     };
-    let opts =
-        DriveOptions { host: args.franka.clone(), out_dir: out.clone(), plots: !args.no_plots, settings };
+    let opts = DriveOptions {
+        host: args.franka.clone(),
+        out_dir: out.clone(),
+        plots: !args.flags.no_plots,
+        settings,
+    };
     let summary = drive_scenario(&loaded, &opts).map_err(|e: ExperimentError| to_cli(e))?;
-    if args.json {
-        outln!("{}", serde_json::to_string_pretty(&summary).expect("summary serializes"));
-    } else {
-        out!("{}{}", describe(&summary, &out), describe_drive(&summary));
-    }
-    Ok(Outcome::all([healthy(&summary, args.strict)]))
+    Ok(args.flags.report(&summary, &out, &describe_drive(&summary)))
 }

@@ -14,18 +14,8 @@ pub struct Args {
     /// if it is a previous run's output; anything else there is refused (exit code 2).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Override a scenario key, e.g. --set controller.kp=80 --set plant.payload=[] (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// Print the summary as JSON instead of text.
-    #[arg(long)]
-    json: bool,
-    /// Exit with code 1 when the run has any warning (not only when its status is not ok).
-    #[arg(long)]
-    strict: bool,
-    /// Skip the PNG plots.
-    #[arg(long)]
-    no_plots: bool,
+    #[command(flatten)]
+    flags: RunFlags,
     /// Write the QPs the controller solves to FILE, one JSON object per line (format in
     /// docs/scenarios.md, "QP dump").
     #[arg(long, value_name = "FILE")]
@@ -33,6 +23,35 @@ pub struct Args {
     /// Steps to dump: A..B (B exclusive), A.. or ..B (default: all).
     #[arg(long, value_name = "A..B", requires = "dump_qp")]
     dump_steps: Option<String>,
+}
+
+/// The flags of one scenario's run, on tdectl's plant (`run`) or on a robot (`drive`).
+#[derive(clap::Args)]
+pub struct RunFlags {
+    /// Override a scenario key, e.g. --set controller.kp=80 --set plant.payload=[] (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Print the summary as JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Exit with code 1 when the run has any warning (not only when its status is not ok).
+    #[arg(long)]
+    pub strict: bool,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+impl RunFlags {
+    /// Print `summary` (JSON, or the text of [`describe`] followed by `more`) and say how it went.
+    pub fn report(&self, summary: &Summary, out: &Path, more: &str) -> Outcome {
+        if self.json {
+            outln!("{}", serde_json::to_string_pretty(summary).expect("summary serializes"));
+        } else {
+            out!("{}{more}", describe(summary, out));
+        }
+        Outcome::all([healthy(summary, self.strict)])
+    }
 }
 
 pub fn to_cli(e: ExperimentError) -> CliError {
@@ -130,24 +149,19 @@ pub fn describe(summary: &Summary, out: &Path) -> String {
 }
 
 pub fn run(args: &Args) -> Result<Outcome, CliError> {
-    let loaded = load_scenario(&args.scenario, &args.set).map_err(to_cli)?;
+    let loaded = load_scenario(&args.scenario, &args.flags.set).map_err(to_cli)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&loaded.name));
     let steps = match &args.dump_steps {
         Some(text) => StepRange::parse(text).map_err(to_cli)?,
         None => StepRange::ALL,
     };
     let dump_qp = args.dump_qp.clone().map(|path| QpDump { path, steps });
-    let opts = RunOptions { out_dir: out.clone(), plots: !args.no_plots, dump_qp };
+    let opts = RunOptions { out_dir: out.clone(), plots: !args.flags.no_plots, dump_qp };
     let summary = run_scenario(&loaded, &opts).map_err(|e| match e {
         ExperimentError::Destination(d) if Some(d.path()) == args.dump_qp.as_deref() => {
             CliError { code: if d.is_bad_input() { 2 } else { 1 }, message: format!("--dump-qp {d}") }
         }
         e => to_cli(e),
     })?;
-    if args.json {
-        outln!("{}", serde_json::to_string_pretty(&summary).expect("summary serializes"));
-    } else {
-        out!("{}", describe(&summary, &out));
-    }
-    Ok(Outcome::all([healthy(&summary, args.strict)]))
+    Ok(args.flags.report(&summary, &out, ""))
 }
