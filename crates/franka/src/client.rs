@@ -153,33 +153,58 @@ impl Robot {
         );
         let id = self.send_request(Command::Move, &payload)?;
         self.motion = Some(id);
+        // Started: its reply, or the controller mode of a state when that comes first.
+        let started = |_: &mut Self, state: &RobotState| {
+            Ok(state.controller_mode == ControllerMode::ExternalController)
+        };
+        match self.until_move_reply(id, "Move", false, started)? {
+            None | Some((MoveStatus::MotionStarted, _)) => Ok(()),
+            Some((status, _)) => {
+                self.motion = None;
+                Err(FrankaError::MotionEnded { status, reflex: String::new() })
+            }
+        }
+    }
+
+    /// Until the robot replies to the Move request `id` (its `MotionStarted` passed over with
+    /// `past_start`) or `on_state`, given each state received meanwhile (short waits: a reply may
+    /// come while no state is due), says it is done: the reply's status and the last state, or
+    /// `None`. The TCP timeout is [`FrankaError::Timeout`] naming `what`.
+    fn until_move_reply(
+        &mut self,
+        id: u32,
+        what: &'static str,
+        past_start: bool,
+        mut on_state: impl FnMut(&mut Self, &RobotState) -> FrankaResult<bool>,
+    ) -> FrankaResult<Option<(MoveStatus, RobotState)>> {
         let deadline = Instant::now() + self.settings.tcp_timeout;
         let mut state = RobotState::default();
         loop {
             self.poll_tcp()?;
             if let Some(reply) = self.take_reply(Command::Move, id) {
-                return match reply.first().map(|&b| MoveStatus::from_u8(b)) {
-                    Some(MoveStatus::MotionStarted) => Ok(()),
-                    Some(status) => {
-                        self.motion = None;
-                        Err(FrankaError::MotionEnded { status, reflex: String::new() })
-                    }
-                    None => {
-                        Err(FrankaError::Malformed { what: "Move reply", detail: "no status byte".into() })
-                    }
-                };
+                let status = reply
+                    .first()
+                    .map(|&b| MoveStatus::from_u8(b))
+                    .ok_or(FrankaError::Malformed { what: "Move reply", detail: "no status byte".into() })?;
+                if !(past_start && status == MoveStatus::MotionStarted) {
+                    return Ok(Some((status, state)));
+                }
+                continue;
             }
             let now = Instant::now();
             if now >= deadline {
                 return Err(FrankaError::Timeout {
-                    command: "Move",
+                    command: what,
                     timeout_ms: millis(self.settings.tcp_timeout),
                 });
             }
-            // Short waits: the reply may come while no state is due.
             match self.receive_state((deadline - now).min(Duration::from_millis(10)), &mut state) {
-                Ok(_) if state.controller_mode == ControllerMode::ExternalController => return Ok(()),
-                Ok(_) | Err(FrankaError::Silent { .. }) => {}
+                Ok(_) => {
+                    if on_state(self, &state)? {
+                        return Ok(None);
+                    }
+                }
+                Err(FrankaError::Silent { .. }) => {}
                 Err(e) => return Err(e),
             }
         }
@@ -304,40 +329,19 @@ impl Robot {
     /// the error it gives).
     pub fn finish_torque_control(&mut self, tau: &[f64; 7]) -> FrankaResult<()> {
         let Some(id) = self.motion else { return Ok(()) };
-        let deadline = Instant::now() + self.settings.tcp_timeout;
-        let mut state = RobotState::default();
-        loop {
-            self.poll_tcp()?;
-            if let Some(reply) = self.take_reply(Command::Move, id) {
-                let status = reply.first().map(|&b| MoveStatus::from_u8(b));
-                if status == Some(MoveStatus::MotionStarted) {
-                    continue;
-                }
-                self.motion = None;
-                return match status {
-                    Some(MoveStatus::Success) => Ok(()),
-                    Some(status) => Err(FrankaError::MotionEnded {
-                        status,
-                        reflex: RobotState::names(&state.reflex_reason),
-                    }),
-                    None => {
-                        Err(FrankaError::Malformed { what: "Move reply", detail: "no status byte".into() })
-                    }
-                };
+        let answer = |robot: &mut Self, state: &RobotState| {
+            if state.controller_mode == ControllerMode::ExternalController {
+                robot.send_torque(state.message_id, tau, true)?;
             }
-            let now = Instant::now();
-            if now >= deadline {
-                return Err(FrankaError::Timeout {
-                    command: "Move (finish)",
-                    timeout_ms: millis(self.settings.tcp_timeout),
-                });
-            }
-            match self.receive_state((deadline - now).min(Duration::from_millis(10)), &mut state) {
-                Ok(_) if state.controller_mode == ControllerMode::ExternalController => {
-                    self.send_torque(state.message_id, tau, true)?
-                }
-                Ok(_) | Err(FrankaError::Silent { .. }) => {}
-                Err(e) => return Err(e),
+            Ok(false)
+        };
+        let reply = self.until_move_reply(id, "Move (finish)", true, answer)?;
+        self.motion = None;
+        match reply {
+            // (`answer` never ends the wait: only the reply does.)
+            Some((MoveStatus::Success, _)) | None => Ok(()),
+            Some((status, state)) => {
+                Err(FrankaError::MotionEnded { status, reflex: RobotState::names(&state.reflex_reason) })
             }
         }
     }
