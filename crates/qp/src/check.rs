@@ -36,6 +36,16 @@ pub(crate) fn check_interval(
     hi: &DVector<f64>,
     crossed: impl Fn(usize, f64, f64) -> InputError,
 ) -> Result<(), InputError> {
+    // One cheap pass for the usual case (l ≤ u is false with a NaN); the loop below names the
+    // first violation only when there is one.
+    let ok = lo
+        .as_slice()
+        .iter()
+        .zip(hi.as_slice())
+        .all(|(&l, &u)| l <= u && l < f64::INFINITY && u > f64::NEG_INFINITY);
+    if ok {
+        return Ok(());
+    }
     for (i, (&l, &u)) in lo.iter().zip(hi.iter()).enumerate() {
         if l.is_nan() || l == f64::INFINITY {
             return Err(InputError::NonFinite { matrix: names.0, row: i, col: 0, value: l });

@@ -7,19 +7,54 @@ use nalgebra::DMatrix;
 
 /// a·b with four accumulators (no bounds checks in the loop).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0; 4];
-    for (x, y) in ca.zip(cb) {
+    let mut i = 0;
+    while i + 4 <= n {
         for k in 0..4 {
-            acc[k] += x[k] * y[k];
+            acc[k] += a[i + k] * b[i + k];
         }
+        i += 4;
     }
     let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (x, y) in ra.iter().zip(rb) {
-        s += x * y;
+    while i < n {
+        s += a[i] * b[i];
+        i += 1;
     }
     s
+}
+
+/// a·b summed in the order of nalgebra's `dot` on a column (eight accumulators over the whole
+/// column, added in pairs, then the tail), so that it is bit-identical to the view's product it
+/// replaces, without the view's set-up per call.
+pub(crate) fn dot8(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0; 8];
+    let mut i = 0;
+    while i + 8 <= n {
+        for k in 0..8 {
+            acc[k] += a[i + k] * b[i + k];
+        }
+        i += 8;
+    }
+    let mut res = 0.0;
+    for k in 0..4 {
+        res += acc[k] + acc[k + 4];
+    }
+    while i < n {
+        res += a[i] * b[i];
+        i += 1;
+    }
+    res
+}
+
+/// y ← y + c·x (the order of nalgebra's `axpy` with b = 1).
+pub(crate) fn axpy(c: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += c * xi;
+    }
 }
 
 /// y ← L⁻¹y (L lower triangular, column-major), column-oriented.

@@ -2,6 +2,7 @@
 //! dual steps, adding the most violated constraint (a dependent one by the null direction) and
 //! keeping the best iterate for an iteration limit.
 
+use crate::factor::axpy;
 use crate::{Solver, Status};
 use std::time::Instant;
 
@@ -14,7 +15,7 @@ impl Solver {
             self.last_viol = self.current_violation();
             if self.best_viol < self.last_viol {
                 // Report the best iterate instead of the last.
-                self.v.copy_from(&self.best_v);
+                self.v.as_mut_slice().copy_from_slice(self.best_v.as_slice());
                 self.compute_mv();
             }
         }
@@ -64,9 +65,9 @@ impl Solver {
         }
         self.factor_valid = true;
         // The primal iterate starts at the unconstrained minimum (λ = 0).
-        self.v.fill(0.0);
-        self.mv.fill(0.0);
-        self.best_v.fill(0.0);
+        self.v.as_mut_slice().fill(0.0);
+        self.mv.as_mut_slice().fill(0.0);
+        self.best_v.as_mut_slice().fill(0.0);
         self.best_viol = self.current_violation();
         self.refactor_from(first);
     }
@@ -106,13 +107,20 @@ impl Solver {
 
     /// Full step: λ = λ*, v = −Σ λ s M_k, and `mv` = Mv.
     fn full_step(&mut self, k: usize) {
-        self.v.fill(0.0);
+        self.v.as_mut_slice().fill(0.0);
+        if k == 0 {
+            // v = 0, so Mv = 0: the warm start with an empty working set (the unconstrained
+            // minimiser) needs no product.
+            self.mv.as_mut_slice().fill(0.0);
+            return;
+        }
+        let n = self.n;
         for i in 0..k {
             self.lam[i] = self.lam_star[i].max(if self.is_eq[self.w[i]] { f64::NEG_INFINITY } else { 0.0 });
             let c = -self.lam[i] * self.sgn[i];
-            let (wk, n) = (self.w[i], self.n);
+            let wk = self.w[i];
             let s = self.start(wk);
-            self.v.rows_mut(s, n - s).axpy(c, &self.mt.column(wk).rows(s, n - s), 1.0);
+            axpy(c, &self.mt.as_slice()[wk * n + s..(wk + 1) * n], &mut self.v.as_mut_slice()[s..]);
         }
         self.compute_mv();
     }
@@ -144,7 +152,7 @@ impl Solver {
         }
         if viol < self.best_viol {
             self.best_viol = viol;
-            self.best_v.copy_from(&self.v);
+            self.best_v.as_mut_slice().copy_from_slice(self.v.as_slice());
         }
         if add == usize::MAX {
             return None;

@@ -2,7 +2,7 @@
 //! their input checks and the shift to the least-distance problem, and the results.
 
 use crate::check::{check_dims, check_finite, check_interval};
-use crate::factor::{solve_l, solve_lt};
+use crate::factor::{dot8, solve_l, solve_lt};
 use crate::{Active, InputError, Settings, Side, Status};
 use nalgebra::{DMatrix, DVector};
 use std::time::Instant;
@@ -18,6 +18,10 @@ pub struct Solver {
     pub(crate) l: DMatrix<f64>,
     /// [Aₑ; C] as given (kept to refactor after [`Solver::update_hessian`]).
     pub(crate) rows: DMatrix<f64>,
+    /// The same rows row-major, and per row the columns from its first to one past its last
+    /// nonzero: the shift of a row's bounds is that row times H⁻¹f over its span only.
+    pub(crate) rows_rm: Vec<f64>,
+    pub(crate) row_span: Vec<(usize, usize)>,
     /// Set when [`Solver::update_hessian`] was given an H it cannot factor.
     pub(crate) broken: Option<InputError>,
     /// Rows of M = [Aₑ; C; I]L⁻ᵀ, stored transposed (column k = row k of M), n × (me + mc + n).
@@ -126,6 +130,8 @@ impl Solver {
             mc,
             l,
             rows: DMatrix::zeros(mtot, n),
+            rows_rm: vec![0.0; mtot * n],
+            row_span: vec![(0, 0); mtot],
             broken: None,
             mt: DMatrix::zeros(n, mall),
             bounds_on: false,
@@ -193,6 +199,16 @@ impl Solver {
         check_finite("c", c)?;
         self.rows.view_mut((0, 0), (self.me, self.n)).copy_from(a_eq);
         self.rows.view_mut((self.me, 0), (self.mc, self.n)).copy_from(c);
+        let n = self.n;
+        for k in 0..self.me + self.mc {
+            let row = &mut self.rows_rm[k * n..(k + 1) * n];
+            for (j, r) in row.iter_mut().enumerate() {
+                *r = self.rows[(k, j)];
+            }
+            let first = row.iter().position(|&r| r != 0.0).unwrap_or(0);
+            let last = row.iter().rposition(|&r| r != 0.0).map_or(0, |i| i + 1);
+            self.row_span[k] = (first, last.max(first));
+        }
         Ok(())
     }
 
@@ -292,6 +308,9 @@ impl Solver {
         check_dims("l", l.shape(), mc, 1)?;
         check_dims("u", u.shape(), mc, 1)?;
         for (matrix, vec) in [("f", f), ("b_eq", b_eq)] {
+            if vec.as_slice().iter().all(|v| v.is_finite()) {
+                continue;
+            }
             for (i, &value) in vec.iter().enumerate() {
                 if !value.is_finite() {
                     return Err(InputError::NonFinite { matrix, row: i, col: 0, value });
@@ -313,18 +332,22 @@ impl Solver {
             })?;
         }
         // w0 = L⁻¹f; the unconstrained v-problem has v = Lᵀx + w0, x_free = −L⁻ᵀw0.
-        self.x_free.copy_from(f);
+        self.x_free.as_mut_slice().copy_from_slice(f.as_slice());
         solve_l(&self.l, self.x_free.as_mut_slice());
-        // Row k: a_k x = a_k L⁻ᵀ (v − w0) = M_k v − M_k w0.
+        // xw = L⁻ᵀw0 = H⁻¹f: the shift of the simple bounds, and (times a row) of the rows.
+        self.xw.as_mut_slice().copy_from_slice(self.x_free.as_slice());
+        solve_lt(&self.l, self.xw.as_mut_slice());
+        // Row k: a_k x = a_k L⁻ᵀ (v − w0) = M_k v − M_k w0, with M_k w0 = a_k H⁻¹f = a_k xw
+        // (over the row's nonzero span: cheaper than the dense M_k).
         for k in 0..me + mc {
-            let shift = self.mt.column(k).dot(&self.x_free);
+            let (first, last) = self.row_span[k];
+            let shift = dot8(&self.rows_rm[k * n + first..k * n + last], &self.xw.as_slice()[first..last]);
             let (lo, hi, sc) = if k < me {
                 (b_eq[k], b_eq[k], b_eq[k].abs())
             } else {
                 let (a, b) = (l[k - me], u[k - me]);
-                let sc =
-                    if a.is_finite() { a.abs() } else { 0.0 }.max(if b.is_finite() { b.abs() } else { 0.0 });
-                (a, b, sc)
+                let (sa, sb) = (finite_abs(a), finite_abs(b));
+                (a, b, if sb > sa { sb } else { sa })
             };
             self.lo[k] = lo + shift;
             self.hi[k] = hi + shift;
@@ -336,8 +359,6 @@ impl Solver {
         self.bounds_on = bounds.is_some();
         match bounds {
             Some((lb, ub)) => {
-                self.xw.copy_from(&self.x_free);
-                solve_lt(&self.l, self.xw.as_mut_slice());
                 for i in 0..n {
                     let (a, b, shift) = (lb[i], ub[i], self.xw[i]);
                     let sc = finite_abs(a).max(finite_abs(b));
@@ -375,9 +396,9 @@ impl Solver {
             }
             solve_lt(&self.l, self.x.as_mut_slice());
         }
-        self.y_eq.fill(0.0);
-        self.y_row.fill(0.0);
-        self.y_bound.fill(0.0);
+        self.y_eq.as_mut_slice().fill(0.0);
+        self.y_row.as_mut_slice().fill(0.0);
+        self.y_bound.as_mut_slice().fill(0.0);
         self.active.clear();
         for i in 0..self.w.len() {
             let (k, s) = (self.w[i], self.sgn[i]);

@@ -2,7 +2,7 @@
 //! rows of working entries, products with M, factorizing a new row, solving with G, removing an
 //! entry and refactoring after it.
 
-use crate::factor::solve_lt;
+use crate::factor::{dot8, solve_lt};
 use crate::Solver;
 
 impl Solver {
@@ -28,14 +28,18 @@ impl Solver {
     /// Signed Gram entry ⟨s_a M_a, s_b M_b⟩.
     pub(crate) fn gram(&self, a: usize, sa: f64, b: usize, sb: f64) -> f64 {
         let (s, n) = (self.start(a).max(self.start(b)), self.n);
-        sa * sb * self.mt.column(a).rows(s, n - s).dot(&self.mt.column(b).rows(s, n - s))
+        let mt = self.mt.as_slice();
+        sa * sb * dot8(&mt[a * n + s..(a + 1) * n], &mt[b * n + s..(b + 1) * n])
     }
 
     /// `mv` = Mv: a product for the general rows, one triangular solve (x + xw = L⁻ᵀv) for the
     /// simple bounds.
     pub(crate) fn compute_mv(&mut self) {
         let (mg, n) = (self.me + self.mc, self.n);
-        self.mv.rows_mut(0, mg).gemv_tr(1.0, &self.mt.columns(0, mg), &self.v, 0.0);
+        let (mt, v) = (self.mt.as_slice(), self.v.as_slice());
+        for (mvk, col) in self.mv.as_mut_slice()[..mg].iter_mut().zip(mt.chunks_exact(n)) {
+            *mvk = dot8(col, v);
+        }
         if self.bounds_on {
             let t = &mut self.mv.as_mut_slice()[mg..mg + n];
             t.copy_from_slice(self.v.as_slice());
@@ -45,9 +49,16 @@ impl Solver {
 
     /// Largest violation of the current `mv` over the checked constraints (≥ 0).
     pub(crate) fn current_violation(&self) -> f64 {
+        let m = self.m_active();
+        let mv = &self.mv.as_slice()[..m];
         let mut viol: f64 = 0.0;
-        for k in 0..self.m_active() {
-            viol = viol.max(self.mv[k] - self.hi[k]).max(self.lo[k] - self.mv[k]);
+        // Plain comparisons: no NaN here (finite Mv, bounds checked at load), and f64::max's NaN
+        // handling costs more than the rest of the loop.
+        for ((&x, &lo), &hi) in mv.iter().zip(&self.lo[..m]).zip(&self.hi[..m]) {
+            let d = if x - hi > lo - x { x - hi } else { lo - x };
+            if d > viol {
+                viol = d;
+            }
         }
         viol
     }
