@@ -475,6 +475,8 @@ fn rate_limits_and_budgets_allocate_nothing_in_a_step() {
         Impc::new(ImpcConfig { torque_rate: Some(rate.to_vec()), budget, ..impc_config(true) }).unwrap();
     let mut dense =
         Impc::new(ImpcConfig { torque_rate: Some(rate.to_vec()), budget, ..impc_config(false) }).unwrap();
+    // The dissertation's IMPC as it is: no rate limit, no budget, split and dense.
+    let mut plain = [true, false].map(|split| Impc::new(impc_config(split)).unwrap());
     let pd = Pd::new(PdConfig { kp: vec![50.0; 3], kd: vec![5.0; 3], torque_limit: IMPC_LIMIT.to_vec() }, 3)
         .unwrap();
     let rcfg =
@@ -488,6 +490,9 @@ fn rate_limits_and_budgets_allocate_nothing_in_a_step() {
         let allocs = allocations_in(|| {
             out.copy_from(impc.step(&m, r).unwrap());
             dense.step(&m, r).unwrap();
+            for c in plain.iter_mut() {
+                c.step(&m, r).unwrap();
+            }
             wrapped.step(&m, r).unwrap();
         });
         // The first step may size nothing either, but warm-up is not the claim.

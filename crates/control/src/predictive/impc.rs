@@ -298,14 +298,18 @@ struct JointMaps {
     fz: DMatrix<f64>,
     ftau: DVector<f64>,
     fref: DMatrix<f64>,
-    /// Φᵢ = Aⁱ and A^{i}B, i = 0 … N (for the fixed part of the predicted states).
-    phi: Vec<Matrix4<f64>>,
-    a_b: Vec<Vector4<f64>>,
     /// This joint's N×N block of H.
     h: DMatrix<f64>,
     /// q̇ rows (i = 1 … N−1) and q rows (i = 2 … N−1) in this joint's U: (N−1)×N, (N−2)×N.
     cv: DMatrix<f64>,
     cq: DMatrix<f64>,
+    /// A and Aᵀ of (3.4), ḡT_s (B = ḡT_s e₂), Q's diagonal and the terminal weight (ours), for
+    /// the step's formation in O(N) ([`JointMaps::predict`], [`JointMaps::state_gradient`]).
+    a: Matrix4<f64>,
+    at: Matrix4<f64>,
+    gdt: f64,
+    qw: Vector4<f64>,
+    terminal: Option<Matrix4<f64>>,
 }
 
 /// A and B of one joint's incremental model (3.4)–(3.5), X = (q, q̇, q(k−1), q̇(k−1)).
@@ -394,7 +398,43 @@ impl JointMaps {
             }
         }
         ftau[0] -= 2.0 * r;
-        Self { fz, ftau, fref, phi, a_b, h, cv, cq }
+        let (at, gdt, terminal) = (a.transpose(), g_bar * dt, terminal.copied());
+        Self { fz, ftau, fref, h, cv, cq, a, at, gdt, qw, terminal }
+    }
+
+    /// The fixed part of the predicted states, Φᵢz₀ − A^{i−1}Bτ₀ of (3.3) (what they are with
+    /// U = τ₀ throughout), for i = 1 … N−1 into `fixed[i]`, by zᵢ₊₁ = A zᵢ: O(N).
+    fn predict(&self, z0: &Vector4<f64>, tau_prev: f64, fixed: &mut [Vector4<f64>]) {
+        let mut z = self.a * z0;
+        z[1] -= self.gdt * tau_prev;
+        for f in fixed.iter_mut().skip(1) {
+            *f = z;
+            z = self.a * z;
+        }
+    }
+
+    /// The state part of f, 2Σᵢ Gᵢᵀ Wᵢ (fixedᵢ − z_ref,i) over i = 1 … N−1 (Wᵢ = Q, P at i = N−1
+    /// with the terminal cost), into `f` (N entries), with the reference state of step i from
+    /// `z_ref(i)`. Gᵢ's columns are A^{i−1−m}B − A^{i−2−m}B, so with the costate
+    /// λᵢ = 2Wᵢeᵢ + Aᵀλᵢ₊₁ (λ_N = 0) the sum is f_m = Bᵀ(λ_{m+1} − λ_{m+2}): O(N), where the
+    /// condensed maps fz, ftau, fref take O(N²).
+    fn state_gradient(&self, fixed: &[Vector4<f64>], z_ref: impl Fn(usize) -> Vector4<f64>, f: &mut [f64]) {
+        let nh = f.len();
+        let mut lam = Vector4::zeros();
+        let mut next = 0.0;
+        for m in (0..nh).rev() {
+            let i = m + 1;
+            if i < nh {
+                let e = fixed[i] - z_ref(i);
+                let we = match &self.terminal {
+                    Some(p) if i == nh - 1 => p * e,
+                    _ => self.qw.component_mul(&e),
+                };
+                lam = 2.0 * we + self.at * lam;
+            }
+            f[m] = self.gdt * (lam[1] - next);
+            next = lam[1];
+        }
     }
 }
 
@@ -848,8 +888,9 @@ pub struct Impc {
     /// Reference q and q̇ per joint at k−1 … k+N (N+2 entries, index 0 = k−1).
     q_ref: DMatrix<f64>,
     v_ref: DMatrix<f64>,
-    /// ρ = (q_ref(k … k+N−1), q̇_ref(k … k+N−1)) of one joint.
-    rho: DVector<f64>,
+    /// One joint's fixed part of the predicted states (index i = 1 … N−1) and its f (N).
+    fixed: Vec<Vector4<f64>>,
+    f_joint: Vec<f64>,
     /// The last solved plan U (time-major over all joints), and per joint how many steps ago
     /// it was made and whether there is one.
     plan: DVector<f64>,
@@ -875,6 +916,14 @@ pub struct Impc {
     /// The TDE-error margin of the state limits (ours), and q̈₀ of the step.
     margin: Option<crate::predictive::margin::TdeMargin>,
     qdd0: Vec<f64>,
+}
+
+/// The sample's joint target if it has n finite entries in q, q̇ and q̈ (a fast pass; `None` lets
+/// `joint_target` name what is wrong).
+fn checked_joint(reference: &ReferenceSample, n: usize) -> Option<&crate::JointTarget> {
+    let t = reference.joint.as_ref()?;
+    let ok = |x: &DVector<f64>| x.len() == n && x.as_slice().iter().all(|v| v.is_finite());
+    (ok(&t.q) && ok(&t.v) && ok(&t.a)).then_some(t)
 }
 
 pub(crate) fn parameter(field: &str, value: String, reason: &str) -> ControlError {
@@ -1017,7 +1066,8 @@ impl Impc {
             z0: vec![Vector4::zeros(); n],
             q_ref: DMatrix::zeros(n, nh + 2),
             v_ref: DMatrix::zeros(n, nh + 2),
-            rho: DVector::zeros(2 * nh),
+            fixed: vec![Vector4::zeros(); nh],
+            f_joint: vec![0.0; nh],
             plan: DVector::zeros(n * nh),
             plan_age: vec![0; n],
             have_plan: vec![false; n],
@@ -1086,7 +1136,7 @@ impl Impc {
     /// extrapolation past the end of the preview).
     fn load_reference(&mut self, reference: &ReferenceSample) -> ControlResult<()> {
         let (n, nh, dt) = (self.n, self.horizon, self.dt);
-        let now = joint_target(reference, n, "impc")?;
+        let now = checked_joint(reference, n).map_or_else(|| joint_target(reference, n, "impc"), Ok)?;
         for j in 0..n {
             self.q_ref[(j, 1)] = now.q[j];
             self.v_ref[(j, 1)] = now.v[j];
@@ -1095,12 +1145,15 @@ impl Impc {
         self.preview_missing = 0;
         for i in 1..=nh {
             if let Some(p) = reference.preview.get(i - 1) {
-                let t = joint_target(p, n, "impc").map_err(|e| match e {
-                    ControlError::Input { reason, .. } => {
-                        ControlError::Input { field: "reference.preview", reason }
-                    }
-                    e => e,
-                })?;
+                let t =
+                    checked_joint(p, n).map_or_else(|| joint_target(p, n, "impc"), Ok).map_err(
+                        |e| match e {
+                            ControlError::Input { reason, .. } => {
+                                ControlError::Input { field: "reference.preview", reason }
+                            }
+                            e => e,
+                        },
+                    )?;
                 for j in 0..n {
                     self.q_ref[(j, i + 1)] = t.q[j];
                     self.v_ref[(j, i + 1)] = t.v[j];
@@ -1129,8 +1182,77 @@ impl Impc {
         Ok(())
     }
 
-    /// f and the row bounds of every block from z₀, τ₀ and the reference.
+    /// f and the row bounds of every block from z₀, τ₀ and the reference, O(N) per joint
+    /// ([`JointMaps::predict`], [`JointMaps::state_gradient`]); [`Impc::form_condensed`] is the
+    /// same from the condensed maps.
     fn form(&mut self, tau_prev: &DVector<f64>) {
+        for bi in 0..self.blocks.len() {
+            for b in 0..self.blocks[bi].joints.len() {
+                let j = self.blocks[bi].joints[b];
+                let (mp, tp) = (&self.maps[j], tau_prev[j]);
+                mp.predict(&self.z0[j], tp, &mut self.fixed);
+                let (q_ref, v_ref, n) = (self.q_ref.as_slice(), self.v_ref.as_slice(), self.n);
+                let z_ref = |i: usize| {
+                    let (now, before) = ((i + 1) * n + j, i * n + j);
+                    Vector4::new(q_ref[now], v_ref[now], q_ref[before], v_ref[before])
+                };
+                mp.state_gradient(&self.fixed, z_ref, &mut self.f_joint);
+                self.add_input_term(j, tp);
+                self.scatter(bi, b, j);
+            }
+        }
+    }
+
+    /// The R part of f for joint j: 2r(Dᵀy)_k with y_k = −Δû_ref,k of (3.6), and −2rτ₀ in f₀.
+    fn add_input_term(&mut self, j: usize, tau_prev: f64) {
+        let (nh, n) = (self.horizon, self.n);
+        let gt = self.g_bar[j] * self.dt;
+        let r2 = 2.0 * self.r[j];
+        // (3.6): Δû_ref(k+i) = B†(X_ref(k+i+1) − A X_ref(k+i)) = Δ²q̇_ref / (ḡT_s).
+        let v = self.v_ref.as_slice();
+        let du = |i: usize| (v[(i + 2) * n + j] - 2.0 * v[(i + 1) * n + j] + v[i * n + j]) / gt;
+        let mut next = du(0);
+        for k in 0..nh {
+            let cur = next;
+            self.f_joint[k] -= r2 * cur;
+            if k + 1 < nh {
+                next = du(k + 1);
+                self.f_joint[k] += r2 * next;
+            }
+        }
+        self.f_joint[0] -= r2 * tau_prev;
+    }
+
+    /// Joint j's f and row bounds (from `fixed`) into block `bi` as its b-th joint.
+    fn scatter(&mut self, bi: usize, b: usize, j: usize) {
+        let nh = self.horizon;
+        let block = &mut self.blocks[bi];
+        let m = block.joints.len();
+        let n_vel = m * (nh - 1);
+        for (k, &fk) in self.f_joint.iter().enumerate() {
+            block.f[k * m + b] = fk;
+        }
+        // Row bounds minus the fixed part of the predicted state.
+        let width = self.pos[j].1 - self.pos[j].0;
+        let dv = self.margin.as_ref().map_or(0.0, |mg| mg.velocity(j, self.dt, self.vel[j]));
+        let dq = self.margin.as_ref().map_or(0.0, |mg| mg.position(j, self.dt, width));
+        for i in 1..nh {
+            let fixed = &self.fixed[i];
+            let row = (i - 1) * m + b;
+            block.l[row] = -self.vel[j] - fixed[1] + dv;
+            block.u[row] = self.vel[j] - fixed[1] - dv;
+            if i >= 2 {
+                let row = n_vel + (i - 2) * m + b;
+                block.l[row] = self.pos[j].0 - fixed[0] + dq;
+                block.u[row] = self.pos[j].1 - fixed[0] - dq;
+            }
+        }
+    }
+
+    /// f and the row bounds as [`Impc::form`] gives them, from the condensed maps (O(N²) per
+    /// joint): the formation before the O(N) one, kept to test it against.
+    #[cfg(test)]
+    fn form_condensed(&mut self, tau_prev: &DVector<f64>) {
         let nh = self.horizon;
         for block in self.blocks.iter_mut() {
             let m = block.joints.len();
@@ -1138,14 +1260,13 @@ impl Impc {
             for (b, &j) in block.joints.iter().enumerate() {
                 let mp = &self.maps[j];
                 let z0 = self.z0[j];
-                for i in 0..nh {
-                    self.rho[i] = self.q_ref[(j, i + 1)];
-                    self.rho[nh + i] = self.v_ref[(j, i + 1)];
-                }
+                let rho: Vec<f64> = (0..nh)
+                    .map(|i| self.q_ref[(j, i + 1)])
+                    .chain((0..nh).map(|i| self.v_ref[(j, i + 1)]))
+                    .collect();
                 let tp = tau_prev[j];
                 let gt = self.g_bar[j] * self.dt;
                 let r2 = 2.0 * self.r[j];
-                // (3.6): Δû_ref(k+i) = B†(X_ref(k+i+1) − A X_ref(k+i)) = Δ²q̇_ref / (ḡT_s).
                 let v_ref = &self.v_ref;
                 let du = |i: usize| (v_ref[(j, i + 2)] - 2.0 * v_ref[(j, i + 1)] + v_ref[(j, i)]) / gt;
                 for k in 0..nh {
@@ -1153,20 +1274,24 @@ impl Impc {
                     for col in 0..4 {
                         s += mp.fz[(k, col)] * z0[col];
                     }
-                    for col in 0..2 * nh {
-                        s += mp.fref[(k, col)] * self.rho[col];
+                    for (col, r) in rho.iter().enumerate() {
+                        s += mp.fref[(k, col)] * r;
                     }
-                    // R part of f: 2r(Dᵀy)_k with y_k = −Δû_ref,k.
                     s -= r2 * du(k);
                     if k + 1 < nh {
                         s += r2 * du(k + 1);
                     }
                     block.f[k * m + b] = s;
                 }
-                // Row bounds minus the fixed part Φᵢz₀ − A^{i−1}Bτ₀ of the predicted state.
                 let width = self.pos[j].1 - self.pos[j].0;
+                // Φᵢ = Aⁱ and A^{i−1}B by powers, as the condensed maps were built.
+                let (mut phi, mut a_b) = (Matrix4::identity(), Vector4::new(0.0, mp.gdt, 0.0, 0.0));
                 for i in 1..nh {
-                    let fixed = mp.phi[i] * z0 - mp.a_b[i - 1] * tp;
+                    phi = mp.a * phi;
+                    if i >= 2 {
+                        a_b = mp.a * a_b;
+                    }
+                    let fixed = phi * z0 - a_b * tp;
                     let row = (i - 1) * m + b;
                     let dv = self.margin.as_ref().map_or(0.0, |mg| mg.velocity(j, self.dt, self.vel[j]));
                     block.l[row] = -self.vel[j] - fixed[1] + dv;
@@ -1612,6 +1737,53 @@ mod tests {
             active += one.blocks[0].active;
         }
         assert!(active > 300, "constraints were active ({active})");
+    }
+
+    /// The O(N) formation of f and the row bounds against the condensed maps' O(N²) one, and the
+    /// plans solved from each, on a moving problem with active limits: split and dense, with and
+    /// without the terminal cost.
+    #[test]
+    fn the_linear_time_formation_is_the_condensed_one() {
+        let mut cfg = config();
+        cfg.position_limit = vec![(-1.1, 1.1); 3];
+        cfg.torque_limit = vec![2.0; 3];
+        let mut active = 0;
+        for (split, terminal) in [(true, false), (false, false), (true, true), (false, true)] {
+            let mut c = Impc::new(ImpcConfig { split_joints: split, terminal_cost: terminal, ..cfg.clone() })
+                .unwrap();
+            for k in 0..300 {
+                let t = k as f64 * TS;
+                let q = [0.5 * t.sin(), -0.2 + 0.1 * t, 1.07 + 0.02 * (9.0 * t).sin()];
+                let v = [1.5 * t.cos(), 0.3, 1.8 * (9.0 * t).cos()];
+                let m = measurement(q, v, [1.9 * (3.0 * t).sin(), -0.5, 1.0]);
+                c.step(&m, &reference(t, 15)).unwrap();
+                let fast: Vec<(DVector<f64>, DVector<f64>, DVector<f64>)> =
+                    c.blocks.iter().map(|b| (b.f.clone(), b.l.clone(), b.u.clone())).collect();
+                let plans: Vec<DVector<f64>> = c.blocks.iter().map(|b| b.solution().clone()).collect();
+                c.form_condensed(&m.tau_prev);
+                for (bi, (f, l, u)) in fast.iter().enumerate() {
+                    let b = &c.blocks[bi];
+                    let scale = 1.0 + b.f.amax();
+                    assert!((f - &b.f).amax() <= 1e-10 * scale, "step {k} f {}", (f - &b.f).amax());
+                    assert!((l - &b.l).amax() <= 1e-10 && (u - &b.u).amax() <= 1e-10, "step {k} bounds");
+                }
+                // The same QPs: solved again from the condensed data, the same plans to 1e-8.
+                let mut budget = StepBudget::start(&Budget::default(), 500);
+                for (bi, plan) in plans.iter().enumerate() {
+                    let mut b = c.blocks[bi].clone();
+                    let mode = b.mode;
+                    b.solve(&mut budget);
+                    assert_eq!(b.mode, mode, "step {k}");
+                    assert!(
+                        (b.solution() - plan).amax() <= 1e-8,
+                        "step {k}: {}",
+                        (b.solution() - plan).amax()
+                    );
+                    active += b.active;
+                }
+            }
+        }
+        assert!(active > 1000, "limits were active ({active})");
     }
 
     #[test]
