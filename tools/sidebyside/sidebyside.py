@@ -234,6 +234,24 @@ def machine() -> dict:
     return {"cpu": cpu, "logical_cores": os.cpu_count(), "load_average_at_end": os.getloadavg()}
 
 
+def busy() -> dict:
+    """The load average and the processes using the most CPU, other than this run's."""
+    ps = subprocess.run(["ps", "-eo", "pcpu,comm", "--sort=-pcpu", "--no-headers"], capture_output=True, text=True).stdout
+    top = [" ".join(line.split()) for line in ps.splitlines()[:6] if not line.split()[1].startswith(("ps", "python"))]
+    return {"load_average": os.getloadavg(), "top": top[:4]}
+
+
+def tree_state() -> dict:
+    """The commit tdectl was built from and the files changed in the work tree beside it (the
+    release build compiles those changes too)."""
+
+    def git(*a):
+        return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+
+    dirty = [line[3:] for line in git("status", "--porcelain", "--untracked-files=no").splitlines() if line[3:].startswith("crates/")]
+    return {"commit": git("rev-parse", "--short", "HEAD"), "uncommitted_crate_files": dirty}
+
+
 def fmt(x: float) -> str:
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else (f"{x:.1f}" if x >= 10 else f"{x:.2f}")
 
@@ -241,7 +259,12 @@ def fmt(x: float) -> str:
 def markdown(report: dict) -> str:
     lines = []
     m = report["machine"]
-    lines.append(f"Machine: {m['cpu']}, {m['logical_cores']} logical cores; {report['date']}; load average at the end {m['load_average_at_end'][0]:.2f}.")
+    lines.append(f"Machine: {m['cpu']}, {m['logical_cores']} logical cores; {report['date']}; load average (1 min) {report['busy_at_start']['load_average'][0]:.2f} at the start, {m['load_average_at_end'][0]:.2f} at the end.")
+    t = report["tree"]
+    if t["uncommitted_crate_files"]:
+        lines.append(f"tdectl built from {t['commit']} plus uncommitted changes to {len(t['uncommitted_crate_files'])} files under crates/ ({', '.join(t['uncommitted_crate_files'])}).")
+    else:
+        lines.append(f"tdectl built from {t['commit']} (no uncommitted changes under crates/).")
     lines.append("")
     if report.get("qp"):
         lines.append("### QPs: time per controller step, µs (all of a step's QPs)")
@@ -293,12 +316,13 @@ def main() -> int:
         args.reps, args.tdectl_repeat, args.states, args.dyn_reps = 1, 1, 50, 5
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=False)
-    report = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
+    report = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "tree": tree_state(), "busy_at_start": busy()}
     if args.only in (None, "qp"):
         report["qp"] = qp_part(args, out)
     if args.only in (None, "dynamics"):
         report["dynamics"] = dyn_part(args, out)
     report["machine"] = machine()
+    report["busy_at_end"] = busy()
     (out / "report.json").write_text(json.dumps(report, indent=2))
     (out / "report.md").write_text(markdown(report))
     print(json.dumps(report, indent=2) if args.json else markdown(report))
