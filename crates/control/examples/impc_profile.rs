@@ -7,7 +7,8 @@
 //! ```
 //!
 //! Arguments: horizon N (default 15), `split` or `dense` (default `split`), steps (default 5000),
-//! and optionally a position limit in rad (default 2; 1.1 is Scenario 3's).
+//! and optionally a position limit in rad (default 2; 1.1 is Scenario 3's). Prints the sum of the
+//! commands (to compare two builds' solutions) and the wall-clock p50/p99 of a step.
 
 use tdectl_control::impc::{Impc, ImpcConfig};
 use tdectl_control::{Controller, JointTarget, Measurement, ReferenceSample};
@@ -61,6 +62,7 @@ fn main() {
         .collect();
     let mut meas = Measurement::zeros(3);
     let mut checksum = 0.0;
+    let mut times_ns: Vec<u64> = Vec::with_capacity(steps);
     for k in 0..steps {
         let (m, reference) = &cases[k % cases.len()];
         if k > 0 && k % cases.len() == 0 {
@@ -71,7 +73,10 @@ fn main() {
         meas.q.copy_from(&m.q);
         meas.v.copy_from(&m.v);
         meas.a.copy_from(&m.a);
-        match ctl.step(&meas, reference) {
+        let start = std::time::Instant::now();
+        let result = ctl.step(&meas, reference);
+        times_ns.push(start.elapsed().as_nanos() as u64);
+        match result {
             Ok(tau) => {
                 meas.tau_prev.copy_from(tau);
                 checksum += tau.sum();
@@ -82,5 +87,13 @@ fn main() {
             }
         }
     }
-    println!("{steps} steps, N = {horizon}, {}, Σ τ = {checksum:?}", if split { "split" } else { "dense" });
+    times_ns.sort_unstable();
+    let pct =
+        |p: f64| times_ns.get(((times_ns.len() as f64 - 1.0) * p) as usize).map_or(0.0, |&t| t as f64 * 1e-3);
+    println!(
+        "{steps} steps, N = {horizon}, {}, Σ τ = {checksum:?}; step p50 {:.2} µs, p99 {:.2} µs (wall clock)",
+        if split { "split" } else { "dense" },
+        pct(0.5),
+        pct(0.99)
+    );
 }

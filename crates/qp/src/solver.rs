@@ -447,6 +447,12 @@ impl Solver {
     pub fn active_set(&self) -> &[Active] {
         &self.active
     }
+    /// How many constraints the next solve's warm start begins with (0 after [`Solver::reset`],
+    /// or when the last solve ended with none active): with none, the first iteration only
+    /// checks the unconstrained minimiser −H⁻¹f against every constraint.
+    pub fn warm_start_len(&self) -> usize {
+        self.w.len()
+    }
     /// Iterations of the last solve.
     pub fn iterations(&self) -> usize {
         self.iterations

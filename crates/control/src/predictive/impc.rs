@@ -23,8 +23,12 @@
 //! more cheaply than rows, and keeps them exact. Q, R and ḡ are diagonal, so the prediction is
 //! condensed per joint at construction: H (constant), the rows C of the state constraints
 //! (constant), and the maps that give f and the row bounds from the measured state, the last
-//! torque and the reference. A step only forms f, l and u (O(N²n) flops) and warm-starts the
-//! dual active-set solver from the previous active set. Nothing couples two joints, so by default
+//! torque and the reference. A step only forms f, l and u — in O(Nn): the fixed part of the
+//! prediction (3.3) by zᵢ₊₁ = Azᵢ and f by the costate recursion λᵢ = 2Wᵢeᵢ + Aᵀλᵢ₊₁, in place of
+//! the condensed maps' O(N²n) — and warm-starts the dual active-set solver from the previous
+//! active set. With none active (the usual step), the solver's first iteration only checks the
+//! unconstrained minimiser −H⁻¹f against every limit; the block does that check itself with a
+//! precomputed H⁻¹ and calls the solver only when a limit would be violated. Nothing couples two joints, so by default
 //! each joint gets its own N-variable QP ([`ImpcConfig::split_joints`]); the single nN-variable
 //! QP of Sec. 3.4.1 gives the same torques.
 //!
@@ -661,6 +665,16 @@ struct Block {
     ub: DVector<f64>,
     solver: Solver,
     status: Status,
+    /// The hard QP's solution and its iterations (from the solver, or from
+    /// [`Block::unconstrained_is_optimal`] without it).
+    x: DVector<f64>,
+    hard_iterations: usize,
+    /// H⁻¹, C row-major with each row's nonzero span, and the solver's primal tolerance: the
+    /// first iteration of a warm start with no active constraint, done without the solver.
+    h_inv: DMatrix<f64>,
+    c_rows: Vec<f64>,
+    c_span: Vec<(usize, usize)>,
+    primal_tolerance: f64,
     h_soft: DMatrix<f64>,
     c_soft: DMatrix<f64>,
     a_eq_soft: DMatrix<f64>,
@@ -728,6 +742,13 @@ impl Block {
         }
         let a_eq = DMatrix::zeros(0, nx);
         let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
+        // The solver accepted H as positive definite, so its Cholesky factor exists.
+        let h_inv = h
+            .clone()
+            .cholesky()
+            .map(|ch| ch.inverse())
+            .ok_or_else(|| qp_error(tdectl_qp::InputError::NotPositiveDefinite { row: 0 }))?;
+        let (c_rows, c_span) = rows_with_spans(&c);
         // Soft problem: x = (U, s_pos (m), s_vel (m)); rows [C −S; C +S] (upper sides, then lower),
         // the rate rows with no slack.
         let ns = 2 * m;
@@ -755,6 +776,12 @@ impl Block {
             ub,
             solver,
             status: Status::Solved,
+            x: DVector::zeros(nx),
+            hard_iterations: 0,
+            h_inv,
+            c_rows,
+            c_span,
+            primal_tolerance: cfg.qp.primal_tolerance,
             h_soft,
             c_soft,
             a_eq_soft,
@@ -818,14 +845,23 @@ impl Block {
             return;
         }
         self.attempted = true;
+        if self.solver.warm_start_len() == 0 && self.unconstrained_is_optimal() {
+            // What the solver's one iteration would conclude, without its set-up.
+            (self.status, self.hard_iterations, self.iterations, self.active) = (Status::Solved, 1, 1, 0);
+            self.budget_stop = budget.spend(1, Status::Solved);
+            self.mode = QpMode::Hard;
+            return;
+        }
         budget.limit(&mut self.solver);
         let status = self.solver.solve_with_bounds(&self.f, &self.b_eq, &self.l, &self.u, &self.lb, &self.ub);
         self.status = status;
         self.iterations = self.solver.iterations();
+        self.hard_iterations = self.iterations;
         self.budget_stop = budget.spend(self.iterations, status);
         self.mode = match status {
             Status::Solved => {
                 self.active = self.solver.active_set().len();
+                self.x.copy_from(self.solver.x());
                 QpMode::Hard
             }
             Status::Infeasible => {
@@ -864,8 +900,33 @@ impl Block {
         if self.mode == QpMode::Softened {
             self.soft_solver.x()
         } else {
-            self.solver.x()
+            &self.x
         }
+    }
+
+    /// The dual active-set solver's first iteration from an empty working set, without the
+    /// solver: x = −H⁻¹f into `x`, and whether it satisfies every row and bound to the solver's
+    /// tolerance (relative to 1 + |bound| + |shift|, the shift being the row's value at x, as in
+    /// the solver). Then x is the solution the solver would return after that one iteration; if
+    /// not (or an input is not finite, or crossed: every comparison below fails on NaN), the
+    /// solver takes over and reports it.
+    fn unconstrained_is_optimal(&mut self) -> bool {
+        self.x.gemv(-1.0, &self.h_inv, &self.f, 0.0);
+        let (n, tol, x) = (self.x.len(), self.primal_tolerance, self.x.as_slice());
+        let within = |value: f64, lo: f64, hi: f64| {
+            let (a, b) = (finite_abs(lo), finite_abs(hi));
+            let t = tol * (1.0 + if b > a { b } else { a } + value.abs());
+            value - hi <= t && lo - value <= t
+        };
+        let bounds = self.l.as_slice().iter().zip(self.u.as_slice());
+        let rows = self.c_span.iter().zip(self.c_rows.chunks_exact(n)).zip(bounds).all(
+            |((&(first, last), row), (&l, &u))| {
+                let value: f64 = row[first..last].iter().zip(&x[first..last]).map(|(c, x)| c * x).sum();
+                within(value, l, u)
+            },
+        );
+        let simple = self.lb.as_slice().iter().zip(self.ub.as_slice());
+        rows && x.iter().zip(simple).all(|(&xi, (&lo, &hi))| within(xi, lo, hi))
     }
 }
 
@@ -924,6 +985,30 @@ fn checked_joint(reference: &ReferenceSample, n: usize) -> Option<&crate::JointT
     let t = reference.joint.as_ref()?;
     let ok = |x: &DVector<f64>| x.len() == n && x.as_slice().iter().all(|v| v.is_finite());
     (ok(&t.q) && ok(&t.v) && ok(&t.a)).then_some(t)
+}
+
+/// |t| if finite, else 0 (the solver's bound magnitude for its relative tolerance).
+fn finite_abs(t: f64) -> f64 {
+    if t.is_finite() {
+        t.abs()
+    } else {
+        0.0
+    }
+}
+
+/// C row-major, and per row the columns from its first to one past its last nonzero.
+fn rows_with_spans(c: &DMatrix<f64>) -> (Vec<f64>, Vec<(usize, usize)>) {
+    let (m, n) = c.shape();
+    let rows: Vec<f64> = (0..m).flat_map(|k| (0..n).map(move |j| c[(k, j)])).collect();
+    let spans = rows
+        .chunks(n.max(1))
+        .map(|row| {
+            let first = row.iter().position(|&r| r != 0.0).unwrap_or(0);
+            let last = row.iter().rposition(|&r| r != 0.0).map_or(first, |i| i + 1);
+            (first, last)
+        })
+        .collect();
+    (rows, spans)
 }
 
 pub(crate) fn parameter(field: &str, value: String, reason: &str) -> ControlError {
@@ -1154,10 +1239,10 @@ impl Impc {
                             e => e,
                         },
                     )?;
-                for j in 0..n {
-                    self.q_ref[(j, i + 1)] = t.q[j];
-                    self.v_ref[(j, i + 1)] = t.v[j];
-                }
+                // Column i + 1 of the (joint, step) buffers is contiguous.
+                let col = (i + 1) * n..(i + 2) * n;
+                self.q_ref.as_mut_slice()[col.clone()].copy_from_slice(t.q.as_slice());
+                self.v_ref.as_mut_slice()[col].copy_from_slice(t.v.as_slice());
                 last = (t, i);
             } else {
                 self.preview_missing += 1;
@@ -1229,23 +1314,24 @@ impl Impc {
         let block = &mut self.blocks[bi];
         let m = block.joints.len();
         let n_vel = m * (nh - 1);
-        for (k, &fk) in self.f_joint.iter().enumerate() {
-            block.f[k * m + b] = fk;
+        for (fk, &v) in block.f.as_mut_slice()[b..].iter_mut().step_by(m).zip(&self.f_joint) {
+            *fk = v;
         }
-        // Row bounds minus the fixed part of the predicted state.
+        // Row bounds minus the fixed part of the predicted state: q̇ rows of i = 1 … N−1, then q
+        // rows of i = 2 … N−1, this joint's every m-th.
         let width = self.pos[j].1 - self.pos[j].0;
         let dv = self.margin.as_ref().map_or(0.0, |mg| mg.velocity(j, self.dt, self.vel[j]));
         let dq = self.margin.as_ref().map_or(0.0, |mg| mg.position(j, self.dt, width));
-        for i in 1..nh {
-            let fixed = &self.fixed[i];
-            let row = (i - 1) * m + b;
-            block.l[row] = -self.vel[j] - fixed[1] + dv;
-            block.u[row] = self.vel[j] - fixed[1] - dv;
-            if i >= 2 {
-                let row = n_vel + (i - 2) * m + b;
-                block.l[row] = self.pos[j].0 - fixed[0] + dq;
-                block.u[row] = self.pos[j].1 - fixed[0] - dq;
-            }
+        let ((lv, lq), (uv, uq)) =
+            (block.l.as_mut_slice().split_at_mut(n_vel), block.u.as_mut_slice().split_at_mut(n_vel));
+        let (vmax, (qlo, qhi)) = (self.vel[j], self.pos[j]);
+        let vel_rows = lv[b..].iter_mut().step_by(m).zip(uv[b..].iter_mut().step_by(m));
+        for ((l, u), fixed) in vel_rows.zip(&self.fixed[1..]) {
+            (*l, *u) = (-vmax - fixed[1] + dv, vmax - fixed[1] - dv);
+        }
+        let pos_rows = lq[b..].iter_mut().step_by(m).zip(uq[b..].iter_mut().step_by(m));
+        for ((l, u), fixed) in pos_rows.zip(self.fixed.get(2..).unwrap_or(&[])) {
+            (*l, *u) = (qlo - fixed[0] + dq, qhi - fixed[0] - dq);
         }
     }
 
@@ -1381,9 +1467,10 @@ impl Controller for Impc {
                     self.plan_age[j] += 1;
                     continue;
                 }
-                let x = block.solution();
-                for i in 0..nh {
-                    self.plan[i * n + j] = x[i * m + b];
+                let x = block.solution().as_slice();
+                let plan = self.plan.as_mut_slice()[j..].iter_mut().step_by(n);
+                for (p, &xi) in plan.zip(x[b..].iter().step_by(m)).take(nh) {
+                    *p = xi;
                 }
                 self.plan_age[j] = 0;
                 self.have_plan[j] = true;
@@ -1467,9 +1554,9 @@ impl Controller for Impc {
                 u: &b.u,
                 lb: &b.lb,
                 ub: &b.ub,
-                x: b.solver.x(),
+                x: &b.x,
                 status: b.status,
-                iterations: b.solver.iterations(),
+                iterations: b.hard_iterations,
             });
             if let Some(status) = b.soft_status {
                 visit(&QpSnapshot {
@@ -1740,14 +1827,14 @@ mod tests {
     }
 
     /// The O(N) formation of f and the row bounds against the condensed maps' O(N²) one, and the
-    /// plans solved from each, on a moving problem with active limits: split and dense, with and
-    /// without the terminal cost.
+    /// plans solved from each and by the solver alone (no unconstrained check first), on a moving
+    /// problem with active limits: split and dense, with and without the terminal cost.
     #[test]
     fn the_linear_time_formation_is_the_condensed_one() {
         let mut cfg = config();
         cfg.position_limit = vec![(-1.1, 1.1); 3];
         cfg.torque_limit = vec![2.0; 3];
-        let mut active = 0;
+        let (mut active, mut unconstrained) = (0, 0);
         for (split, terminal) in [(true, false), (false, false), (true, true), (false, true)] {
             let mut c = Impc::new(ImpcConfig { split_joints: split, terminal_cost: terminal, ..cfg.clone() })
                 .unwrap();
@@ -1780,10 +1867,21 @@ mod tests {
                         (b.solution() - plan).amax()
                     );
                     active += b.active;
+                    // And by the solver itself, bypassing the unconstrained check.
+                    if mode == QpMode::Hard {
+                        unconstrained += usize::from(b.solver.warm_start_len() == 0 && b.active == 0);
+                        let st = b.solver.solve_with_bounds(&b.f, &b.b_eq, &b.l, &b.u, &b.lb, &b.ub);
+                        assert_eq!(st, Status::Solved, "step {k}");
+                        let d = (b.solver.x() - plan).amax();
+                        assert!(d <= 1e-8, "step {k}: solver {d}");
+                    }
                 }
             }
         }
-        assert!(active > 1000, "limits were active ({active})");
+        assert!(
+            active > 1000 && unconstrained > 100,
+            "limits active: {active}; none active: {unconstrained}"
+        );
     }
 
     #[test]
