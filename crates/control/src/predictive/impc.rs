@@ -307,13 +307,23 @@ struct JointMaps {
     /// q̇ rows (i = 1 … N−1) and q rows (i = 2 … N−1) in this joint's U: (N−1)×N, (N−2)×N.
     cv: DMatrix<f64>,
     cq: DMatrix<f64>,
-    /// A and Aᵀ of (3.4), ḡT_s (B = ḡT_s e₂), Q's diagonal and the terminal weight (ours), for
+    /// T_s and ḡT_s (A of (3.4), B = ḡT_s e₂), Q's diagonal and the terminal weight (ours), for
     /// the step's formation in O(N) ([`JointMaps::predict`], [`JointMaps::state_gradient`]).
-    a: Matrix4<f64>,
-    at: Matrix4<f64>,
+    dt: f64,
     gdt: f64,
     qw: Vector4<f64>,
     terminal: Option<Matrix4<f64>>,
+}
+
+/// A·z for the A of (3.4), written out: q + T_s q̇, 2q̇ − q̇(k−1), q, q̇ (the dense product's
+/// other terms are exact zeros).
+fn free_response(z: &Vector4<f64>, dt: f64) -> Vector4<f64> {
+    Vector4::new(z[0] + dt * z[1], 2.0 * z[1] - z[3], z[0], z[1])
+}
+
+/// Aᵀ·λ for the A of (3.4), written out.
+fn adjoint_response(l: &Vector4<f64>, dt: f64) -> Vector4<f64> {
+    Vector4::new(l[0] + l[2], dt * l[0] + 2.0 * l[1] + l[3], 0.0, -l[1])
 }
 
 /// A and B of one joint's incremental model (3.4)–(3.5), X = (q, q̇, q(k−1), q̇(k−1)).
@@ -402,18 +412,18 @@ impl JointMaps {
             }
         }
         ftau[0] -= 2.0 * r;
-        let (at, gdt, terminal) = (a.transpose(), g_bar * dt, terminal.copied());
-        Self { fz, ftau, fref, h, cv, cq, a, at, gdt, qw, terminal }
+        let (gdt, terminal) = (g_bar * dt, terminal.copied());
+        Self { fz, ftau, fref, h, cv, cq, dt, gdt, qw, terminal }
     }
 
     /// The fixed part of the predicted states, Φᵢz₀ − A^{i−1}Bτ₀ of (3.3) (what they are with
     /// U = τ₀ throughout), for i = 1 … N−1 into `fixed[i]`, by zᵢ₊₁ = A zᵢ: O(N).
     fn predict(&self, z0: &Vector4<f64>, tau_prev: f64, fixed: &mut [Vector4<f64>]) {
-        let mut z = self.a * z0;
+        let mut z = free_response(z0, self.dt);
         z[1] -= self.gdt * tau_prev;
         for f in fixed.iter_mut().skip(1) {
             *f = z;
-            z = self.a * z;
+            z = free_response(&z, self.dt);
         }
     }
 
@@ -434,7 +444,7 @@ impl JointMaps {
                     Some(p) if i == nh - 1 => p * e,
                     _ => self.qw.component_mul(&e),
                 };
-                lam = 2.0 * we + self.at * lam;
+                lam = 2.0 * we + adjoint_response(&lam, self.dt);
             }
             f[m] = self.gdt * (lam[1] - next);
             next = lam[1];
@@ -669,12 +679,16 @@ struct Block {
     /// [`Block::unconstrained_is_optimal`] without it).
     x: DVector<f64>,
     hard_iterations: usize,
-    /// H⁻¹, C row-major with each row's nonzero span, and the solver's primal tolerance: the
-    /// first iteration of a warm start with no active constraint, done without the solver.
+    /// H⁻¹, the solver's primal tolerance, and for C·x by the prediction: N, T_s, ḡT_s per joint
+    /// of the block, whether there are rate rows, and C·x: the first iteration of a warm start
+    /// with no active constraint, done without the solver.
     h_inv: DMatrix<f64>,
-    c_rows: Vec<f64>,
-    c_span: Vec<(usize, usize)>,
     primal_tolerance: f64,
+    horizon: usize,
+    dt: f64,
+    gdt: Vec<f64>,
+    has_rate: bool,
+    cx: Vec<f64>,
     h_soft: DMatrix<f64>,
     c_soft: DMatrix<f64>,
     a_eq_soft: DMatrix<f64>,
@@ -741,6 +755,7 @@ impl Block {
             }
         }
         let a_eq = DMatrix::zeros(0, nx);
+        let gdt = joints.iter().map(|&j| cfg.g_bar[j] * cfg.sample_time).collect();
         let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
         // The solver accepted H as positive definite, so its Cholesky factor exists.
         let h_inv = h
@@ -748,7 +763,7 @@ impl Block {
             .cholesky()
             .map(|ch| ch.inverse())
             .ok_or_else(|| qp_error(tdectl_qp::InputError::NotPositiveDefinite { row: 0 }))?;
-        let (c_rows, c_span) = rows_with_spans(&c);
+
         // Soft problem: x = (U, s_pos (m), s_vel (m)); rows [C −S; C +S] (upper sides, then lower),
         // the rate rows with no slack.
         let ns = 2 * m;
@@ -779,9 +794,12 @@ impl Block {
             x: DVector::zeros(nx),
             hard_iterations: 0,
             h_inv,
-            c_rows,
-            c_span,
             primal_tolerance: cfg.qp.primal_tolerance,
+            horizon: nh,
+            dt: cfg.sample_time,
+            gdt,
+            has_rate: n_rate > 0,
+            cx: vec![0.0; n_rows],
             h_soft,
             c_soft,
             a_eq_soft,
@@ -911,22 +929,50 @@ impl Block {
     /// not (or an input is not finite, or crossed: every comparison below fails on NaN), the
     /// solver takes over and reports it.
     fn unconstrained_is_optimal(&mut self) -> bool {
-        self.x.gemv(-1.0, &self.h_inv, &self.f, 0.0);
-        let (n, tol, x) = (self.x.len(), self.primal_tolerance, self.x.as_slice());
+        let (tol, x) = (self.primal_tolerance, self.x.as_mut_slice());
+        // x = −H⁻¹f column by column (contiguous).
+        x.fill(0.0);
+        for (col, &fj) in self.h_inv.as_slice().chunks_exact(x.len()).zip(self.f.as_slice()) {
+            for (xi, &hij) in x.iter_mut().zip(col) {
+                *xi -= hij * fj;
+            }
+        }
+        self.row_values();
         let within = |value: f64, lo: f64, hi: f64| {
             let (a, b) = (finite_abs(lo), finite_abs(hi));
             let t = tol * (1.0 + if b > a { b } else { a } + value.abs());
             value - hi <= t && lo - value <= t
         };
-        let bounds = self.l.as_slice().iter().zip(self.u.as_slice());
-        let rows = self.c_span.iter().zip(self.c_rows.chunks_exact(n)).zip(bounds).all(
-            |((&(first, last), row), (&l, &u))| {
-                let value: f64 = row[first..last].iter().zip(&x[first..last]).map(|(c, x)| c * x).sum();
-                within(value, l, u)
-            },
-        );
+        let rows = self.l.as_slice().iter().zip(self.u.as_slice());
         let simple = self.lb.as_slice().iter().zip(self.ub.as_slice());
-        rows && x.iter().zip(simple).all(|(&xi, (&lo, &hi))| within(xi, lo, hi))
+        self.cx.iter().zip(rows).all(|(&v, (&lo, &hi))| within(v, lo, hi))
+            && self.x.as_slice().iter().zip(simple).all(|(&v, (&lo, &hi))| within(v, lo, hi))
+    }
+
+    /// C·x into `cx` by the prediction itself, O(N) per joint where C's rows take O(N²): the
+    /// state rows are the part of (3.3) that depends on U, zᵢ₊₁ = Azᵢ + B(Uᵢ − Uᵢ₋₁) from z₀ = 0
+    /// and U₋₁ = 0 (q̇ of i = 1 … N−1, q of i = 2 … N−1), the rate rows Uᵢ − Uᵢ₋₁ (i = 1 … N−1).
+    fn row_values(&mut self) {
+        let (m, nh) = (self.joints.len(), self.horizon);
+        let n_vel = m * (nh - 1);
+        let n_state = n_vel + m * (nh - 2);
+        let (x, cx) = (self.x.as_slice(), &mut self.cx);
+        for (b, &gdt) in self.gdt.iter().enumerate() {
+            let (mut z, mut prev) = (Vector4::zeros(), 0.0);
+            for i in 1..nh {
+                let u = x[(i - 1) * m + b];
+                z = free_response(&z, self.dt);
+                z[1] += gdt * (u - prev);
+                prev = u;
+                cx[(i - 1) * m + b] = z[1];
+                if i >= 2 {
+                    cx[n_vel + (i - 2) * m + b] = z[0];
+                }
+                if self.has_rate {
+                    cx[n_state + (i - 1) * m + b] = x[i * m + b] - u;
+                }
+            }
+        }
     }
 }
 
@@ -994,21 +1040,6 @@ fn finite_abs(t: f64) -> f64 {
     } else {
         0.0
     }
-}
-
-/// C row-major, and per row the columns from its first to one past its last nonzero.
-fn rows_with_spans(c: &DMatrix<f64>) -> (Vec<f64>, Vec<(usize, usize)>) {
-    let (m, n) = c.shape();
-    let rows: Vec<f64> = (0..m).flat_map(|k| (0..n).map(move |j| c[(k, j)])).collect();
-    let spans = rows
-        .chunks(n.max(1))
-        .map(|row| {
-            let first = row.iter().position(|&r| r != 0.0).unwrap_or(0);
-            let last = row.iter().rposition(|&r| r != 0.0).map_or(first, |i| i + 1);
-            (first, last)
-        })
-        .collect();
-    (rows, spans)
 }
 
 pub(crate) fn parameter(field: &str, value: String, reason: &str) -> ControlError {
@@ -1314,24 +1345,24 @@ impl Impc {
         let block = &mut self.blocks[bi];
         let m = block.joints.len();
         let n_vel = m * (nh - 1);
-        for (fk, &v) in block.f.as_mut_slice()[b..].iter_mut().step_by(m).zip(&self.f_joint) {
-            *fk = v;
+        let f = block.f.as_mut_slice();
+        for (k, &v) in self.f_joint.iter().enumerate() {
+            f[k * m + b] = v;
         }
         // Row bounds minus the fixed part of the predicted state: q̇ rows of i = 1 … N−1, then q
         // rows of i = 2 … N−1, this joint's every m-th.
         let width = self.pos[j].1 - self.pos[j].0;
         let dv = self.margin.as_ref().map_or(0.0, |mg| mg.velocity(j, self.dt, self.vel[j]));
         let dq = self.margin.as_ref().map_or(0.0, |mg| mg.position(j, self.dt, width));
-        let ((lv, lq), (uv, uq)) =
-            (block.l.as_mut_slice().split_at_mut(n_vel), block.u.as_mut_slice().split_at_mut(n_vel));
+        let (l, u) = (block.l.as_mut_slice(), block.u.as_mut_slice());
         let (vmax, (qlo, qhi)) = (self.vel[j], self.pos[j]);
-        let vel_rows = lv[b..].iter_mut().step_by(m).zip(uv[b..].iter_mut().step_by(m));
-        for ((l, u), fixed) in vel_rows.zip(&self.fixed[1..]) {
-            (*l, *u) = (-vmax - fixed[1] + dv, vmax - fixed[1] - dv);
-        }
-        let pos_rows = lq[b..].iter_mut().step_by(m).zip(uq[b..].iter_mut().step_by(m));
-        for ((l, u), fixed) in pos_rows.zip(self.fixed.get(2..).unwrap_or(&[])) {
-            (*l, *u) = (qlo - fixed[0] + dq, qhi - fixed[0] - dq);
+        for i in 1..nh {
+            let (fixed, row) = (&self.fixed[i], (i - 1) * m + b);
+            (l[row], u[row]) = (-vmax - fixed[1] + dv, vmax - fixed[1] - dv);
+            if i >= 2 {
+                let row = n_vel + (i - 2) * m + b;
+                (l[row], u[row]) = (qlo - fixed[0] + dq, qhi - fixed[0] - dq);
+            }
         }
     }
 
@@ -1371,11 +1402,12 @@ impl Impc {
                 }
                 let width = self.pos[j].1 - self.pos[j].0;
                 // Φᵢ = Aⁱ and A^{i−1}B by powers, as the condensed maps were built.
+                let (a, _) = incremental_model(self.g_bar[j], self.dt);
                 let (mut phi, mut a_b) = (Matrix4::identity(), Vector4::new(0.0, mp.gdt, 0.0, 0.0));
                 for i in 1..nh {
-                    phi = mp.a * phi;
+                    phi = a * phi;
                     if i >= 2 {
-                        a_b = mp.a * a_b;
+                        a_b = a * a_b;
                     }
                     let fixed = phi * z0 - a_b * tp;
                     let row = (i - 1) * m + b;
@@ -1853,6 +1885,13 @@ mod tests {
                     let scale = 1.0 + b.f.amax();
                     assert!((f - &b.f).amax() <= 1e-10 * scale, "step {k} f {}", (f - &b.f).amax());
                     assert!((l - &b.l).amax() <= 1e-10 && (u - &b.u).amax() <= 1e-10, "step {k} bounds");
+                }
+                // C·x by the prediction is C·x.
+                for b in c.blocks.iter_mut() {
+                    b.row_values();
+                    let cx = &b.c * &b.x;
+                    let d = cx.iter().zip(&b.cx).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+                    assert!(d <= 1e-12 * (1.0 + cx.amax()), "step {k}: C·x {d}");
                 }
                 // The same QPs: solved again from the condensed data, the same plans to 1e-8.
                 let mut budget = StepBudget::start(&Budget::default(), 500);
