@@ -5,26 +5,6 @@ use crate::check::check_finite;
 use crate::{InputError, Solver};
 use nalgebra::DMatrix;
 
-/// a·b with four accumulators (no bounds checks in the loop).
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0; 4];
-    let mut i = 0;
-    while i + 4 <= n {
-        for k in 0..4 {
-            acc[k] += a[i + k] * b[i + k];
-        }
-        i += 4;
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    while i < n {
-        s += a[i] * b[i];
-        i += 1;
-    }
-    s
-}
-
 /// a·b summed in the order of nalgebra's `dot` on a column (eight accumulators over the whole
 /// column, added in pairs, then the tail), so that it is bit-identical to the view's product it
 /// replaces, without the view's set-up per call.
@@ -70,14 +50,23 @@ pub(crate) fn solve_l(l: &DMatrix<f64>, y: &mut [f64]) {
     }
 }
 
-/// y ← L⁻ᵀy (L lower triangular, column-major), by contiguous column dot products.
-pub(crate) fn solve_lt(l: &DMatrix<f64>, y: &mut [f64]) {
+/// y ← L⁻ᵀy, from L's rows (`l_rows[i·n + j]` = L_ij): back substitution with Lᵀ by
+/// contiguous updates y[..i] −= yᵢ·L[i, ..i], which have no reduction to wait on.
+pub(crate) fn solve_lt(l_rows: &[f64], y: &mut [f64]) {
     let n = y.len();
-    let ls = l.as_slice();
     for i in (0..n).rev() {
-        let (head, tail) = y.split_at_mut(i + 1);
-        head[i] = (head[i] - dot(&ls[i * n + i + 1..(i + 1) * n], tail)) / ls[i * n + i];
+        let row = &l_rows[i * n..i * n + i + 1];
+        let yi = y[i] / row[i];
+        y[i] = yi;
+        for (yj, &lij) in y[..i].iter_mut().zip(&row[..i]) {
+            *yj -= lij * yi;
+        }
     }
+}
+
+/// a·b summed in order (short spans: no set-up to amortize).
+pub(crate) fn dot_short(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 impl Solver {
@@ -116,6 +105,11 @@ impl Solver {
             l[(j, j)] = d;
             for i in j + 1..n {
                 l[(i, j)] /= d;
+            }
+        }
+        for i in 0..n {
+            for j in 0..n {
+                self.l_rows[i * n + j] = self.l[(i, j)];
             }
         }
         let mtot = self.me + self.mc;

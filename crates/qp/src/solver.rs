@@ -2,7 +2,7 @@
 //! their input checks and the shift to the least-distance problem, and the results.
 
 use crate::check::{check_dims, check_finite, check_interval};
-use crate::factor::{dot8, solve_l, solve_lt};
+use crate::factor::{dot_short, solve_l, solve_lt};
 use crate::{Active, InputError, Settings, Side, Status};
 use nalgebra::{DMatrix, DVector};
 use std::time::Instant;
@@ -14,8 +14,9 @@ pub struct Solver {
     pub(crate) n: usize,
     pub(crate) me: usize,
     pub(crate) mc: usize,
-    /// Cholesky factor L of H (lower).
+    /// Cholesky factor L of H (lower), and its rows (`l_rows[i·n + j]` = L_ij) for solves with Lᵀ.
     pub(crate) l: DMatrix<f64>,
+    pub(crate) l_rows: Vec<f64>,
     /// [Aₑ; C] as given (kept to refactor after [`Solver::update_hessian`]).
     pub(crate) rows: DMatrix<f64>,
     /// The same rows row-major, and per row the columns from its first to one past its last
@@ -129,6 +130,7 @@ impl Solver {
             me,
             mc,
             l,
+            l_rows: vec![0.0; n * n],
             rows: DMatrix::zeros(mtot, n),
             rows_rm: vec![0.0; mtot * n],
             row_span: vec![(0, 0); mtot],
@@ -336,12 +338,13 @@ impl Solver {
         solve_l(&self.l, self.x_free.as_mut_slice());
         // xw = L⁻ᵀw0 = H⁻¹f: the shift of the simple bounds, and (times a row) of the rows.
         self.xw.as_mut_slice().copy_from_slice(self.x_free.as_slice());
-        solve_lt(&self.l, self.xw.as_mut_slice());
+        solve_lt(&self.l_rows, self.xw.as_mut_slice());
         // Row k: a_k x = a_k L⁻ᵀ (v − w0) = M_k v − M_k w0, with M_k w0 = a_k H⁻¹f = a_k xw
         // (over the row's nonzero span: cheaper than the dense M_k).
         for k in 0..me + mc {
             let (first, last) = self.row_span[k];
-            let shift = dot8(&self.rows_rm[k * n + first..k * n + last], &self.xw.as_slice()[first..last]);
+            let shift =
+                dot_short(&self.rows_rm[k * n + first..k * n + last], &self.xw.as_slice()[first..last]);
             let (lo, hi, sc) = if k < me {
                 (b_eq[k], b_eq[k], b_eq[k].abs())
             } else {
@@ -394,7 +397,7 @@ impl Solver {
             for i in 0..n {
                 self.x[i] = self.v[i] - self.x_free[i];
             }
-            solve_lt(&self.l, self.x.as_mut_slice());
+            solve_lt(&self.l_rows, self.x.as_mut_slice());
         }
         self.y_eq.as_mut_slice().fill(0.0);
         self.y_row.as_mut_slice().fill(0.0);
