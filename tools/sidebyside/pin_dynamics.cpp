@@ -160,6 +160,21 @@ int main(int argc, char **argv) {
     pin::computeFrameJacobian(model, data, s.q, fid, pin::LOCAL_WORLD_ALIGNED, J);
     keep(J);
   });
+  // The same two algorithms in Pinocchio's other convention (Convention::WORLD: spatial
+  // quantities in the world frame); the default above is Convention::LOCAL. Checked to give the
+  // same M and qdd.
+  double world_diff = 0;
+  for (const auto &s : states) {
+    Eigen::MatrixXd M = pin::crba(model, data, s.q);
+    Vec qdd = pin::aba(model, data, s.q, s.v, s.tau);
+    Eigen::MatrixXd Mw = pin::crba(model, data, s.q, pin::Convention::WORLD);
+    Vec qddw = pin::aba(model, data, s.q, s.v, s.tau, pin::Convention::WORLD);
+    world_diff = std::max({world_diff, (M - Mw).triangularView<Eigen::Upper>().toDenseMatrix().cwiseAbs().maxCoeff(),
+                           (qdd - qddw).cwiseAbs().maxCoeff()});
+  }
+  auto crba_w = time_it(reps, states, [&](const State &s) { keep(pin::crba(model, data, s.q, pin::Convention::WORLD)); });
+  auto aba_w =
+      time_it(reps, states, [&](const State &s) { keep(pin::aba(model, data, s.q, s.v, s.tau, pin::Convention::WORLD)); });
 
   std::printf("{\"nv\": %d, \"states\": %d, \"reps\": %d, \"joints\": [", n, count, reps);
   for (pin::JointIndex j = 1; j < (pin::JointIndex)model.njoints; ++j)
@@ -171,7 +186,9 @@ int main(int argc, char **argv) {
   entry("rnea", rnea_t, false);
   entry("crba", crba_t, false);
   entry("aba", aba_t, false);
-  entry("frame_jacobian", jac_t, true);
-  std::printf("}}\n");
+  entry("frame_jacobian", jac_t, false);
+  entry("crba_world", crba_w, false);
+  entry("aba_world", aba_w, true);
+  std::printf("}, \"world_vs_local_max_abs_diff\": %.3e}\n", world_diff);
   return 0;
 }

@@ -60,14 +60,22 @@ if [ ! -x "$BIN/qp_bench" ] || [ "$HERE/qp_bench.cpp" -nt "$BIN/qp_bench" ]; the
   c++ "${CXXFLAGS[@]}" -I"$DAQP_DIR/csrc/include" "$HERE/qp_bench.cpp" "$DAQP_OBJ"/*.o \
     -o "$BIN/qp_bench" "${LDFLAGS[@]}" -lqpOASES
 fi
-if [ ! -x "$BIN/pin_dynamics" ] || [ "$HERE/pin_dynamics.cpp" -nt "$BIN/pin_dynamics" ]; then
-  say "compiling pin_dynamics (Pinocchio; about 1 min)"
-  c++ "${CXXFLAGS[@]}" -I"$PREFIX/include/urdfdom_headers" -I"$PREFIX/include/urdfdom" \
-    -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS \
-    -DBOOST_FUSION_INVOKE_MAX_ARITY=12 -DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION -DPINOCCHIO_WITH_URDFDOM \
-    "$HERE/pin_dynamics.cpp" -o "$BIN/pin_dynamics" "${LDFLAGS[@]}" \
-    -lpinocchio_parsers -lpinocchio_default -lurdfdom_model -lconsole_bridge -ltinyxml2
-fi
+# Pinocchio twice: with the flags its own CMake config exports (-DPINOCCHIO_ENABLE_TEMPLATE_
+# INSTANTIATION: the double-precision algorithms are called in the wheel's prebuilt
+# libpinocchio_default) and header-only (the same algorithms instantiated in this file at -O3).
+PIN_FLAGS=(-I"$PREFIX/include/urdfdom_headers" -I"$PREFIX/include/urdfdom"
+  -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS
+  -DBOOST_FUSION_INVOKE_MAX_ARITY=12 -DPINOCCHIO_WITH_URDFDOM)
+PIN_LIBS=(-lpinocchio_parsers -lpinocchio_default -lurdfdom_model -lconsole_bridge -ltinyxml2)
+for variant in pin_dynamics pin_dynamics_header_only; do
+  if [ ! -x "$BIN/$variant" ] || [ "$HERE/pin_dynamics.cpp" -nt "$BIN/$variant" ]; then
+    say "compiling $variant (Pinocchio; about 1 min)"
+    extra=()
+    [ "$variant" = pin_dynamics ] && extra=(-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION)
+    c++ "${CXXFLAGS[@]}" "${PIN_FLAGS[@]}" "${extra[@]}" "$HERE/pin_dynamics.cpp" -o "$BIN/$variant" \
+      "${LDFLAGS[@]}" "${PIN_LIBS[@]}"
+  fi
+done
 
 say "building tdectl and the time_dynamics example (release)"
 cargo build --release -p tdectl >&2
@@ -77,4 +85,5 @@ OUT="$WORK/run-$(date -u +%Y%m%dT%H%M%S)"
 say "running; scratch and report in $OUT"
 "$VENV/bin/python" "$HERE/sidebyside.py" \
   --tdectl target/release/tdectl --qp-bench "$BIN/qp_bench" --pin-dynamics "$BIN/pin_dynamics" \
+  --pin-dynamics-header-only "$BIN/pin_dynamics_header_only" \
   --time-dynamics target/release/examples/time_dynamics --out "$OUT" "$@"

@@ -61,10 +61,10 @@ def log(msg: str) -> None:
     print(f"[sidebyside {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
 
 
-def run(cmd: list[str], **kw) -> str:
+def run(cmd: list[str], ok=(0,)) -> str:
     log(" ".join(str(c) for c in cmd))
-    res = subprocess.run([str(c) for c in cmd], cwd=ROOT, capture_output=True, text=True, **kw)
-    if res.returncode != 0:
+    res = subprocess.run([str(c) for c in cmd], cwd=ROOT, capture_output=True, text=True)
+    if res.returncode not in ok:
         sys.stderr.write(res.stdout[-4000:] + res.stderr[-4000:])
         raise RuntimeError(f"{cmd[0]} exited with {res.returncode}")
     return res.stdout
@@ -134,9 +134,13 @@ def qp_part(args, out: Path) -> list[dict]:
         tag = label.replace(" ", "-")
         setargs = [a for s in sets for a in ("--set", s)]
         dump = out / f"{tag}.jsonl"
-        run(
-            [args.tdectl, "run", scenario, *setargs, "--dump-qp", dump, "--dump-steps", f"0..{steps}", "--out", out / f"{tag}-run", "--no-plots"]
+        # exit 1: the run completed but its health checks flagged it (a limit exceeded, ...);
+        # the dump is written all the same, and the run's status goes into the report
+        run_out = run(
+            [args.tdectl, "run", scenario, *setargs, "--dump-qp", dump, "--dump-steps", f"0..{steps}", "--out", out / f"{tag}-run", "--no-plots"],
+            ok=(0, 1),
         )
+        run_status = run_out.splitlines()[0] if run_out else ""
         seq = out / f"{tag}.qpseq"
         summary = convert_dump(dump, seq)
         dump.unlink()  # large; the converted file holds the same numbers
@@ -146,7 +150,7 @@ def qp_part(args, out: Path) -> list[dict]:
         )
         solvers = [json.loads(line) for line in run([args.qp_bench, seq, "--reps", str(args.reps)]).splitlines() if line.strip()]
         seq.unlink()
-        results.append({"case": label, "scenario": scenario, "set": sets, "dumped_steps": steps, "dump": summary, "tdectl_bench": bench, "solvers": solvers})
+        results.append({"case": label, "scenario": scenario, "set": sets, "run_status": run_status, "dumped_steps": steps, "dump": summary, "tdectl_bench": bench, "solvers": solvers})
     return results
 
 
@@ -204,19 +208,32 @@ def dyn_part(args, out: Path) -> list[dict]:
         lock_t = [a for lk in tdectl_locks for a in ("--lock", lk)]
         lock_p = [a for lk in pin_locks for a in ("--lock", lk)]
         common = ["--urdf", ROOT / urdf, "--frame", frame, "--states", states, "--reps", str(args.dyn_reps)]
-        vt, vp = out / f"values-{label}-tdectl.txt", out / f"values-{label}-pinocchio.txt"
+        vt = out / f"values-{label}-tdectl.txt"
         td = json.loads(run([args.time_dynamics, *common, *lock_t, "--values", vt]))
-        pn = json.loads(run([args.pin_dynamics, *common, *lock_p, "--values", vp]))
-        if td["joints"] != pn["joints"]:
-            raise RuntimeError(f"{label}: joint order differs: tdectl {td['joints']}, Pinocchio {pn['joints']}")
-        a, b = read_values(vt), read_values(vp)
-        diff = {q: 0.0 for q in quantities}
-        for i, (la, lb) in enumerate(zip(a, b)):
-            q = quantities[i % 4]
-            diff[q] = max(diff[q], max(abs(x - y) for x, y in zip(la, lb)))
-        for p in (states, vt, vp):
+        a = read_values(vt)
+        entry = {"robot": label, "urdf": urdf, "frame": frame, "nv": td["nv"], "joints": td["joints"], "states": args.states, "tdectl_ns": td["ns_per_call"]}
+        variants = [("pinocchio", args.pin_dynamics)]
+        if args.pin_dynamics_header_only:
+            variants.append(("pinocchio_header_only", args.pin_dynamics_header_only))
+        for key, binary in variants:
+            vp = out / f"values-{label}-{key}.txt"
+            pn = json.loads(run([binary, *common, *lock_p, "--values", vp]))
+            if td["joints"] != pn["joints"]:
+                raise RuntimeError(f"{label}: joint order differs: tdectl {td['joints']}, Pinocchio {pn['joints']}")
+            b = read_values(vp)
+            if len(a) != len(b):
+                raise RuntimeError(f"{label}: {len(a)} value lines from tdectl, {len(b)} from {key}")
+            diff = {q: 0.0 for q in quantities}
+            for i, (la, lb) in enumerate(zip(a, b)):
+                q = quantities[i % 4]
+                diff[q] = max(diff[q], max(abs(x - y) for x, y in zip(la, lb)))
+            entry[f"{key}_ns"] = pn["ns_per_call"]
+            entry[f"{key}_max_abs_diff"] = diff
+            entry[f"{key}_world_vs_local_max_abs_diff"] = pn["world_vs_local_max_abs_diff"]
+            vp.unlink()
+        for p in (states, vt):
             p.unlink()
-        results.append({"robot": label, "urdf": urdf, "frame": frame, "nv": td["nv"], "joints": td["joints"], "states": args.states, "max_abs_diff": diff, "tdectl_ns": td["ns_per_call"], "pinocchio_ns": pn["ns_per_call"]})
+        results.append(entry)
     return results
 
 
@@ -281,18 +298,42 @@ def markdown(report: dict) -> str:
                 st = s["step_time_us"]
                 lines.append(f"| | | {s['steps']}×{s['reps']} | {s['solver']} | {s['mode']} | {fmt(st['p50'])} | {fmt(st['p99'])} | {fmt(st['p999'])} | {fmt(st['max'])} | {s['max_abs_dx']:.1e} | {s['failed']}/{s['qps']} |")
         lines.append("")
-    if report.get("dynamics"):
-        lines.append("### Dynamics: ns per call (median of the passes over all states), tdectl / Pinocchio")
+        lines.append("What `tdectl run` said of each dumped run (the whole scenario; the dump and the timings cover its first steps):")
         lines.append("")
-        lines.append("| robot (nv, frame) | function | tdectl | Pinocchio | ratio | max abs diff |")
-        lines.append("|---|---|---|---|---|---|")
+        for c in report["qp"]:
+            lines.append(f"- {c['case']}: {c['run_status']}")
+        lines.append("")
+    if report.get("dynamics"):
+        hdr = any("pinocchio_header_only_ns" in r for r in report["dynamics"])
+        lines.append("### Dynamics: ns per call (median of the passes over all states)")
+        lines.append("")
+        lines.append(
+            "Pinocchio = the wheel's prebuilt libpinocchio_default (PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION)"
+            + ("; header-only = the same algorithms compiled here at -O3" if hdr else "")
+            + "; ratio = tdectl / Pinocchio. `crba`, `aba`: Pinocchio's default Convention::LOCAL; "
+            "`crba (WORLD)`, `aba (WORLD)`: Pinocchio with Convention::WORLD against the same tdectl time."
+        )
+        lines.append("")
+        if hdr:
+            lines.append("| robot (nv, frame) | function | tdectl | Pinocchio | ratio | Pinocchio header-only | ratio | max abs diff vs Pinocchio |")
+            lines.append("|---|---|---|---|---|---|---|---|")
+        else:
+            lines.append("| robot (nv, frame) | function | tdectl | Pinocchio | ratio | max abs diff vs Pinocchio |")
+            lines.append("|---|---|---|---|---|---|")
+        rows = [("rnea", "rnea", "rnea"), ("crba", "crba", "crba"), ("aba", "aba", "aba"), ("frame_jacobian", "frame_jacobian", "frame_jacobian"), ("crba (WORLD)", "crba", "crba_world"), ("aba (WORLD)", "aba", "aba_world")]
         for r in report["dynamics"]:
-            first = True
-            for q in ("rnea", "crba", "aba", "frame_jacobian"):
-                td, pn = r["tdectl_ns"][q]["median"], r["pinocchio_ns"][q]["median"]
-                head = f"{r['robot']} ({r['nv']}, `{r['frame']}`)" if first else ""
-                first = False
-                lines.append(f"| {head} | {q} | {td:.0f} | {pn:.0f} | {td / pn:.2f} | {r['max_abs_diff'][q]:.1e} |")
+            for k, (title, tq, pq) in enumerate(rows):
+                td = r["tdectl_ns"][tq]["median"]
+                pn = r["pinocchio_ns"][pq]["median"]
+                head = f"{r['robot']} ({r['nv']}, `{r['frame']}`)" if k == 0 else ""
+                d = r["pinocchio_max_abs_diff"].get(pq)
+                dtxt = f"{d:.1e}" if d is not None else f"(WORLD vs LOCAL {r['pinocchio_world_vs_local_max_abs_diff']:.1e})"
+                cells = [head, title, f"{td:.0f}", f"{pn:.0f}", f"{td / pn:.2f}"]
+                if hdr:
+                    ph = r["pinocchio_header_only_ns"][pq]["median"]
+                    cells += [f"{ph:.0f}", f"{td / ph:.2f}"]
+                cells.append(dtxt)
+                lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
 
@@ -309,6 +350,7 @@ def main() -> int:
     ap.add_argument("--tdectl", required=True)
     ap.add_argument("--qp-bench", required=True)
     ap.add_argument("--pin-dynamics", required=True)
+    ap.add_argument("--pin-dynamics-header-only", help="pin_dynamics built without PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION")
     ap.add_argument("--time-dynamics", required=True)
     ap.add_argument("--out", required=True, help="a directory to create (scratch; removed files are the large ones)")
     args = ap.parse_args()
