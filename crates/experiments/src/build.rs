@@ -801,6 +801,7 @@ pub(crate) fn build(loaded: &LoadedScenario) -> ExperimentResult<Parts> {
     };
     let ctrl = section.build(&context)?;
     let mut diagnostic_options = diagnostic_options(s, &hw);
+    diagnostic_options.extend(section.extensions());
     let mut controller_name = ctrl.name().to_string();
     // With M̂(q) in place of M̄ the TDE condition on M̄ does not apply.
     let tde_m_bar = match &tde_model {

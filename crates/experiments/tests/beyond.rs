@@ -116,6 +116,75 @@ fn joint_damping_in_every_level_restrains_rt4s_wrist_where_the_literal_himpc_run
 }
 
 #[test]
+fn joint_damping_from_level_2_leaves_level_1_as_the_literal_method_tracks_it() {
+    // planar3 RT3 starts at the straight arm's singularity, where level 1 needs fast joint
+    // motion: damping it in level 1 costs its x error a factor 4; from level 2 on the term
+    // moves only what the priority equalities leave free.
+    let file = "scenarios/ch4/rt3-himpc.toml";
+    let literal = run(file, &["duration=2.0"]);
+    let every = run(file, &["duration=2.0", "controller.joint_damping=0.1"]);
+    let below =
+        run(file, &["duration=2.0", "controller.joint_damping=0.1", "controller.joint_damping_from=2"]);
+    eprintln!(
+        "RT3 2 s RMS: literal {:?}, every level {:?}, from level 2 {:?}",
+        literal.rms, every.rms, below.rms
+    );
+    assert!(every.rms[0] > 2.0 * literal.rms[0], "{:?} vs {:?}", every.rms, literal.rms);
+    for (k, (b, l)) in below.rms[..2].iter().zip(&literal.rms[..2]).enumerate() {
+        assert!((b - l).abs() <= 0.02 * l, "level 1 coordinate {k}: {b} vs the literal {l}");
+    }
+    assert_ne!(below.rms[2], literal.rms[2]);
+    // Labelled in the summary; the literal run carries no label.
+    assert!(literal.diagnostic_options.is_empty(), "{:?}", literal.diagnostic_options);
+    assert!(
+        below.diagnostic_options.iter().any(|o| o.contains("from level 2 on") && o.contains("ours")),
+        "{:?}",
+        below.diagnostic_options
+    );
+}
+
+#[test]
+fn rotor_inertia_in_the_nominal_model_is_what_a_plant_with_armature_needs() {
+    // A plant whose rotor inertia (0.1 kg·m² per joint) the URDF model lacks: the exact
+    // kinematic model without it leaves RT4's orientation, with `model_armature` it tracks.
+    let file = "scenarios/ch4/rt4-himpc.toml";
+    let common = [
+        "duration=2.0",
+        "plant.armature=0.1",
+        "controller.tde_inertia=\"model\"",
+        "controller.model=\"exact\"",
+        "controller.joint_damping=0.1",
+        "controller.joint_damping_from=2",
+        "controller.tde_margin=2.0",
+    ];
+    let without = run(file, &common);
+    let with = run(file, &[&common[..], &["controller.model_armature=0.1"]].concat());
+    let worst = |s: &Summary| s.rms[..6].iter().cloned().fold(0.0, f64::max);
+    eprintln!("RT4 2 s, armature 0.1: worst TCP/orientation RMS {} → {}", worst(&without), worst(&with));
+    assert!(with.ran_to_end() && with.violations.velocity.max_excess < 1e-3, "{with:?}");
+    assert!(worst(&with) < 0.2 * worst(&without), "{:?} vs {:?}", with.rms, without.rms);
+    assert!(with.controller.ends_with("_armature"), "{}", with.controller);
+    // The key is read only with a nominal model, and checked.
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(file);
+    for (over, needle) in [
+        (vec!["controller.model_armature=0.1"], "controller.model_armature"),
+        (
+            vec!["controller.tde_inertia=\"model\"", "controller.model_armature=-0.1"],
+            "controller.model_armature[0]",
+        ),
+        (vec!["controller.tde_inertia=\"model\"", "controller.model_armature=[0.1, 0.1]"], "needs 7 entries"),
+        (vec!["controller.tde_inertia=\"adaptive\"", "controller.model_armature=0.1"], "model_armature"),
+    ] {
+        let over: Vec<String> = over.iter().map(|s| s.to_string()).collect();
+        let e = match load_scenario(&path, &over) {
+            Ok(l) => check_scenario(&l).err().map(|e| e.to_string()).unwrap_or_default(),
+            Err(e) => e.to_string(),
+        };
+        assert!(e.contains(needle), "{over:?}: {e}");
+    }
+}
+
+#[test]
 fn joint_damping_bad_values_name_the_key() {
     let o = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ch4/rt1-himpc.toml");
@@ -124,6 +193,9 @@ fn joint_damping_bad_values_name_the_key() {
         (o(&["controller.joint_damping=0.0"]), "joint_damping.weight"),
         (o(&["controller.joint_damping=1.0", "controller.null_damping=10.0"]), "null_damping"),
         (o(&["controller.joint_damping=1.0", "controller.joint_damping_kv=-1.0"]), "joint_damping.kv"),
+        (o(&["controller.joint_damping_from=2"]), "controller.joint_damping_from"),
+        (o(&["controller.joint_damping=0.1", "controller.joint_damping_from=0"]), "levels count from 1"),
+        (o(&["controller.joint_damping=0.1", "controller.joint_damping_from=3"]), "1 … 2"),
     ] {
         let e = match load_scenario(&path, &over) {
             Ok(l) => check_scenario(&l).err().map(|e| e.to_string()).unwrap_or_default(),
@@ -151,6 +223,7 @@ fn the_tde_margin_keeps_ch3_s4s_velocity_limit_in_the_plant() {
     assert!(literal.violations.velocity.max_excess > 0.01);
     assert_eq!(margin.status, "ok", "{:?}", margin.status_detail);
     assert_eq!(margin.violations.velocity.max_excess, 0.0);
+    assert!(margin.diagnostic_options.iter().any(|o| o.starts_with("controller.tde_margin = 1")));
     // The trade-off: joints 1–2 as before, joint 3 (the one at its limit) tracks less well.
     assert!(margin.rms[0] < 1.05 * literal.rms[0] && margin.rms[1] < 1.05 * literal.rms[1]);
     assert!(margin.rms[2] < 2.0 * literal.rms[2]);
@@ -161,6 +234,40 @@ fn the_tde_margin_keeps_ch3_s4s_velocity_limit_in_the_plant() {
     .map(|l| check_scenario(&l).err().map(|e| e.to_string()).unwrap_or_default())
     .unwrap_or_else(|e| e.to_string());
     assert!(e.contains("controller.tde_margin_window"), "{e}");
+}
+
+#[test]
+fn rt4_without_velocity_limits_is_held_by_the_joint_damping_of_its_lowest_level() {
+    // With the velocity limits removed nothing but the cost restrains the motion the levels
+    // above leave free: ρ = 10 in level 3 alone holds it, ρ = 0.1 in every level lets it grow.
+    let file = "scenarios/ch4/rt4-himpc.toml";
+    let base = [
+        "duration=3.0",
+        "seed=13",
+        "plant.payload=[{frame=\"tcp\",mass=0.5}]",
+        "limits.velocity=1000.0",
+        "limits.allow_beyond_urdf=true",
+        "controller.tde_inertia=\"model\"",
+        "controller.model=\"perturbed\"",
+        "controller.model_scale=0.6",
+        "controller.tde_margin=2.0",
+    ];
+    let lowest = run(
+        file,
+        &[&base[..], &["controller.joint_damping=10.0", "controller.joint_damping_from=3"]].concat(),
+    );
+    let every = run(file, &[&base[..], &["controller.joint_damping=0.1"]].concat());
+    eprintln!(
+        "RT4 3 s without velocity limits, TCP RMS: ρ = 10 in level 3 {:?}, ρ = 0.1 in every level {:?}",
+        &lowest.rms[..3],
+        &every.rms[..3]
+    );
+    assert_eq!(lowest.status, "ok", "{:?}", lowest.status_detail);
+    assert!(lowest.warnings.is_empty(), "{:?}", lowest.warnings);
+    for k in 0..3 {
+        assert!(lowest.rms[k] < 2e-4, "{:?}", lowest.rms);
+        assert!(every.rms[k] > 3.0 * lowest.rms[k], "axis {k}: {:?} vs {:?}", every.rms, lowest.rms);
+    }
 }
 
 #[test]
@@ -182,7 +289,11 @@ fn rt4_holds_on_perturbed_models_with_the_extensions_together() {
     let scaled = run(file, &[&base[..], &["controller.model_scale=0.6"]].concat());
     assert_eq!(scaled.status, "ok", "{:?}", scaled.status_detail);
     assert_eq!(scaled.controller, "himpc+mhat_perturbed_x0.6");
-    assert!(scaled.diagnostic_options[0].contains("M̂(q) × 0.6"), "{:?}", scaled.diagnostic_options);
+    assert!(
+        scaled.diagnostic_options.iter().any(|o| o.contains("M̂(q) × 0.6")),
+        "{:?}",
+        scaled.diagnostic_options
+    );
     assert!(scaled.rms[..3].iter().all(|r| *r < 1e-4), "{:?}", scaled.rms);
     assert_eq!(scaled.violations.velocity.max_excess, 0.0);
 }
@@ -200,6 +311,7 @@ fn impc_with_the_terminal_cost_beats_tdc_on_every_joint_of_s1_at_a_tenth_of_its_
         terminal.rms,
         literal.cost.joint.unwrap()
     );
+    assert!(terminal.diagnostic_options.iter().any(|o| o.starts_with("controller.terminal_cost")));
     for j in 0..3 {
         assert!(terminal.rms[j] < tdc.rms[j], "joint {j}: {} vs TDC {}", terminal.rms[j], tdc.rms[j]);
         assert!(terminal.rms[j] < literal.rms[j], "joint {j}");

@@ -165,9 +165,10 @@ fn a_step_allocates_nothing_on_iiwa14_with_three_levels() {
     let m = measurement(&q0, &[0.01; 7], &[0.1; 7], &[0.0, -60.0, 0.0, 10.0, 0.0, 0.0, 0.0]);
     // The dissertation's HIMPC, and with the joint damping of every level (ours).
     let margin = Some(tdectl_control::margin::TdeMarginConfig { factor: 2.0, window: 100 });
-    for (joint_damping, tde_margin) in
-        [(None, None), (Some(tdectl_control::himpc::JointDamping { kv: 10.0, weight: 0.1 }), margin)]
-    {
+    for (joint_damping, tde_margin) in [
+        (None, None),
+        (Some(tdectl_control::himpc::JointDamping { kv: 10.0, weight: 0.1, first_level: 1 }), margin),
+    ] {
         let mut c = Himpc::new(HimpcConfig { joint_damping, tde_margin, ..cfg.clone() }).unwrap();
         c.step(&m, &samples[0]).unwrap();
         let mut diag = vec![0.0; c.diagnostic_names().len()];

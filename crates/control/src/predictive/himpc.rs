@@ -61,7 +61,11 @@
 //! added); the priority equalities are unchanged, so every level's solution still satisfies
 //! those of the levels above and hierarchical feasibility is kept; but a level's optimum is no
 //! longer that of its task alone: it trades ρ‖e_q‖² against Qᵢ‖eᵢ‖², so a task is tracked less
-//! exactly where that needs fast joint motion, by a margin ρ/Qᵢ sets.
+//! exactly where that needs fast joint motion, by a margin ρ/Qᵢ sets. With
+//! [`JointDamping::first_level`] l > 1 the levels above l keep the dissertation's cost, and since
+//! level l's equalities fix every task row above it, the term there moves only what those levels
+//! leave free: their priority is strict again, and ρ can be large (a damped least-squares
+//! regularisation of the nearly free direction, λ² = ρ/Qᵢ) without costing them anything.
 //!
 //! # Torque-rate limits (not in the dissertation)
 //!
@@ -119,6 +123,10 @@ pub struct JointDamping {
     pub kv: f64,
     /// ρ, the weight beside each level's Qᵢ (> 0).
     pub weight: f64,
+    /// The first level (0-based) whose cost carries the term; the levels above it keep the
+    /// dissertation's cost. From level 2 on, the term can move only what the priority
+    /// equalities (4.33g) leave free, so level 1 is tracked as without it.
+    pub first_level: usize,
 }
 
 /// HIMPC parameters (Secs. 4.5.1, 4.6.1).
@@ -357,6 +365,13 @@ fn check_config(cfg: &HimpcConfig, n: usize, r: usize) -> ControlResult<()> {
                 "must be positive and finite",
             ));
         }
+        if d.first_level >= r {
+            return Err(parameter(
+                "joint_damping.first_level",
+                format!("{}", d.first_level + 1),
+                &format!("must be a level of the hierarchy, 1 … {r}"),
+            ));
+        }
         if cfg.null_damping.is_some() {
             return Err(parameter(
                 "joint_damping",
@@ -442,8 +457,8 @@ struct LevelRows {
     /// Qᵢ and Rᵢ weights per level.
     q_weights: Vec<f64>,
     r_weights: Vec<f64>,
-    /// The joint damping rows (ours) and their weight ρ, priced in every level.
-    damping: Option<(Range<usize>, f64)>,
+    /// The joint damping rows (ours), their weight ρ and the first level that prices them.
+    damping: Option<(Range<usize>, f64, usize)>,
 }
 
 impl LevelRows {
@@ -467,7 +482,7 @@ impl LevelRows {
             kp.extend(std::iter::repeat(0.0).take(n));
             kv.extend(std::iter::repeat(d.kv).take(n));
             weight.extend(std::iter::repeat(1.0).take(n));
-            damping = Some((task_rows..task_rows + n, d.weight));
+            damping = Some((task_rows..task_rows + n, d.weight, d.first_level));
         }
         Self { kp, kv, weight, ranges, q_weights, r_weights, damping }
     }
@@ -578,7 +593,7 @@ impl Level {
             soft_solver,
             soft_status: None,
             c: vec![0.0; nh * m],
-            damping: rows.damping.clone().map(|(range, q_w)| {
+            damping: rows.damping.clone().filter(|&(_, _, first)| l >= first).map(|(range, q_w, _)| {
                 let w = prediction_weights(range.clone(), &rows.kp, &rows.kv, nh, dt);
                 let ww = weight_products(&w, range.len(), nh);
                 RowsCost { c: vec![0.0; nh * range.len()], rows: range, w, ww, q_w }

@@ -55,6 +55,10 @@ pub struct IbsSpec {
     /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
     #[serde(default)]
     pub model_scale: Option<f64>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: rotor inertia added to M̂(q)'s diagonal
+    /// after the scale, kg·m² per joint (none; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_armature: Option<ScalarOrVec>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -81,6 +85,7 @@ impl ControllerSection for IbsSpec {
             tde_inertia: &self.tde_inertia,
             model: &self.model,
             model_scale: &self.model_scale,
+            model_armature: &self.model_armature,
         })
     }
 }
@@ -105,6 +110,10 @@ pub struct TdcSpec {
     /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
     #[serde(default)]
     pub model_scale: Option<f64>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: rotor inertia added to M̂(q)'s diagonal
+    /// after the scale, kg·m² per joint (none; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_armature: Option<ScalarOrVec>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -131,6 +140,7 @@ impl ControllerSection for TdcSpec {
             tde_inertia: &self.tde_inertia,
             model: &self.model,
             model_scale: &self.model_scale,
+            model_armature: &self.model_armature,
         })
     }
 }
@@ -185,6 +195,10 @@ pub struct AismcSpec {
     /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
     #[serde(default)]
     pub model_scale: Option<f64>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: rotor inertia added to M̂(q)'s diagonal
+    /// after the scale, kg·m² per joint (none; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_armature: Option<ScalarOrVec>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -235,6 +249,7 @@ impl ControllerSection for AismcSpec {
             tde_inertia: &self.tde_inertia,
             model: &self.model,
             model_scale: &self.model_scale,
+            model_armature: &self.model_armature,
         })
     }
 }
@@ -271,6 +286,10 @@ pub struct AsmcSpec {
     /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
     #[serde(default)]
     pub model_scale: Option<f64>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: rotor inertia added to M̂(q)'s diagonal
+    /// after the scale, kg·m² per joint (none; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_armature: Option<ScalarOrVec>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -318,6 +337,7 @@ impl ControllerSection for AsmcKind {
             tde_inertia: &self.0.tde_inertia,
             model: &self.0.model,
             model_scale: &self.0.model_scale,
+            model_armature: &self.0.model_armature,
         })
     }
 }
@@ -341,6 +361,7 @@ impl ControllerSection for TsmcKind {
             tde_inertia: &self.0.tde_inertia,
             model: &self.0.model,
             model_scale: &self.0.model_scale,
+            model_armature: &self.0.model_armature,
         })
     }
 }

@@ -153,6 +153,12 @@ pub trait ControllerSection {
         Ok(None)
     }
 
+    /// The extensions beyond the dissertation this section turns on (ours, docs/beyond.md), one
+    /// label each for the summary's `diagnostic_options`; the TDE inertia is labelled apart.
+    fn extensions(&self) -> Vec<String> {
+        Vec::new()
+    }
+
     /// K_P and K_V per task, if the controller tracks tasks through (4.3): the cost (4.36) uses
     /// the controller's own gains.
     fn task_gains(&self) -> (Option<ScalarOrVec>, Option<ScalarOrVec>) {
@@ -176,6 +182,8 @@ pub struct TdeInertiaKeys<'a> {
     pub model: &'a Option<String>,
     /// `controller.model_scale` (ours).
     pub model_scale: &'a Option<f64>,
+    /// `controller.model_armature` (ours).
+    pub model_armature: &'a Option<ScalarOrVec>,
 }
 
 /// The TDE inertia a scenario asks for: `None` for M̄ (the dissertation's), or the model whose
@@ -188,6 +196,11 @@ pub(crate) fn tde_inertia_model(
     let Some(keys) = section.tde_inertia_keys() else { return Ok(None) };
     match keys.tde_inertia.as_deref() {
         None | Some("constant") => match keys.model {
+            None if keys.model_armature.is_some() => Err(ExperimentError::Scenario {
+                key: "controller.model_armature".into(),
+                value: format!("{:?}", keys.model_armature),
+                reason: "a TDE controller reads `model_armature` only with tde_inertia = \"model\" or \"model_diagonal\"".into(),
+            }),
             None if keys.model_scale.is_some() => Err(ExperimentError::Scenario {
                 key: "controller.model_scale".into(),
                 value: format!("{}", keys.model_scale.unwrap_or_default()),
@@ -201,7 +214,8 @@ pub(crate) fn tde_inertia_model(
             }),
         },
         Some("adaptive") => {
-            if let Some(m) = keys.model.as_deref().or(keys.model_scale.map(|_| "model_scale")) {
+            let armature = keys.model_armature.as_ref().map(|_| "model_armature");
+            if let Some(m) = keys.model.as_deref().or(keys.model_scale.map(|_| "model_scale")).or(armature) {
                 return Err(ExperimentError::Scenario {
                     key: "controller.tde_inertia".into(),
                     value: "\"adaptive\"".into(),
@@ -227,6 +241,10 @@ pub(crate) fn tde_inertia_model(
                 m = m.scaled(a, a, 1.0, 1.0)?;
                 name = format!("{name}_x{a}");
             }
+            if let Some(spec) = keys.model_armature {
+                add_armature(&mut m, spec)?;
+                name = format!("{name}_armature");
+            }
             Ok(Some((TdeModel { model: m, part }, name)))
         }
         Some(other) => Err(ExperimentError::Scenario {
@@ -235,6 +253,23 @@ pub(crate) fn tde_inertia_model(
             reason: "expected \"constant\" (M̄, the dissertation's), \"model\" (M̂(q) of `model`), \"model_diagonal\" (its diagonal) or \"adaptive\" (M̄ estimated online)".into(),
         }),
     }
+}
+
+/// `controller.model_armature`: rotor inertia added to each joint of the nominal model `m`.
+fn add_armature(m: &mut Model, spec: &ScalarOrVec) -> ExperimentResult<()> {
+    let key = "controller.model_armature";
+    for (i, a) in spec.expand(key, m.nv())?.into_iter().enumerate() {
+        if !(a.is_finite() && a >= 0.0) {
+            return Err(ExperimentError::Scenario {
+                key: format!("{key}[{i}]"),
+                value: format!("{a}"),
+                reason: "must be finite and ≥ 0".into(),
+            });
+        }
+        let a0 = m.joints()[i].armature;
+        m.set_armature(i, a0 + a)?;
+    }
+    Ok(())
 }
 
 /// How the summary names the option: with the exact or the scaled nominal model a diagnostic;

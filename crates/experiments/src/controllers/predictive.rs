@@ -64,6 +64,10 @@ pub struct ImpcSpec {
     /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
     #[serde(default)]
     pub model_scale: Option<f64>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: rotor inertia added to M̂(q)'s diagonal
+    /// after the scale, kg·m² per joint (none; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_armature: Option<ScalarOrVec>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -87,6 +91,14 @@ impl ImpcSpec {
 }
 
 impl ControllerSection for ImpcSpec {
+    fn extensions(&self) -> Vec<String> {
+        let mut v = margin_label(self.tde_margin);
+        if self.terminal_cost == Some(true) {
+            v.push(format!("{EXT}terminal_cost = true: the last predicted state weighted by P of the DARE of (3.5), {OURS}"));
+        }
+        v
+    }
+
     fn build_law(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
         let (s, n) = (c.scenario, c.nv());
         let d =
@@ -127,6 +139,7 @@ impl ControllerSection for ImpcSpec {
             tde_inertia: &self.tde_inertia,
             model: &self.model,
             model_scale: &self.model_scale,
+            model_armature: &self.model_armature,
         })
     }
 }
@@ -173,6 +186,9 @@ pub struct HimpcSpec {
     /// K_V of that term, 1/s (10).
     #[serde(default)]
     pub joint_damping_kv: Option<f64>,
+    /// The first level (1-based) whose cost carries that term (1: every level).
+    #[serde(default)]
+    pub joint_damping_from: Option<usize>,
     /// Most QP iterations per step over all levels (none; not the dissertation's): a level that
     /// would need more is dropped with those below it, the last finished level's solution applied.
     #[serde(default)]
@@ -194,6 +210,10 @@ pub struct HimpcSpec {
     /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
     #[serde(default)]
     pub model_scale: Option<f64>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: rotor inertia added to M̂(q)'s diagonal
+    /// after the scale, kg·m² per joint (none; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_armature: Option<ScalarOrVec>,
     /// With `tde_inertia = "model"`: `"nominal"` (the identified model, default) or `"exact"`
     /// (the plant's).
     #[serde(default)]
@@ -233,17 +253,7 @@ impl HimpcSpec {
             },
             qp: tdectl_qp::Settings { max_iterations: self.max_iterations.unwrap_or(500), ..d.qp },
             null_damping: self.null_damping,
-            joint_damping: match (self.joint_damping, self.joint_damping_kv) {
-                (Some(weight), kv) => Some(JointDamping { weight, kv: kv.unwrap_or(10.0) }),
-                (None, Some(kv)) => {
-                    return Err(ExperimentError::Scenario {
-                        key: "controller.joint_damping_kv".into(),
-                        value: format!("{kv}"),
-                        reason: "needs controller.joint_damping (its weight ρ)".into(),
-                    })
-                }
-                (None, None) => None,
-            },
+            joint_damping: joint_damping(self.joint_damping, self.joint_damping_kv, self.joint_damping_from)?,
             torque_rate: c.native_torque_rate()?,
             budget: Budget { iterations: self.budget_iterations, time_us: self.budget_time_us },
             tde_margin: tde_margin(self.tde_margin, self.tde_margin_window)?,
@@ -264,6 +274,10 @@ impl HimpcSpec {
 pub struct HimpcKind(pub HimpcSpec);
 
 impl ControllerSection for HimpcKind {
+    fn extensions(&self) -> Vec<String> {
+        self.0.extensions()
+    }
+
     fn build_law(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
         self.0.build_as(c, false)
     }
@@ -285,6 +299,7 @@ impl ControllerSection for HimpcKind {
             tde_inertia: &self.0.tde_inertia,
             model: &self.0.model,
             model_scale: &self.0.model_scale,
+            model_armature: &self.0.model_armature,
         })
     }
 }
@@ -295,6 +310,10 @@ impl ControllerSection for HimpcKind {
 pub struct HiqpKind(pub HimpcSpec);
 
 impl ControllerSection for HiqpKind {
+    fn extensions(&self) -> Vec<String> {
+        self.0.extensions()
+    }
+
     fn build_law(&self, c: &BuildContext) -> ExperimentResult<Box<dyn Controller>> {
         self.0.build_as(c, true)
     }
@@ -316,7 +335,34 @@ impl ControllerSection for HiqpKind {
             tde_inertia: &self.0.tde_inertia,
             model: &self.0.model,
             model_scale: &self.0.model_scale,
+            model_armature: &self.0.model_armature,
         })
+    }
+}
+
+/// How every extension's label starts and ends.
+const EXT: &str = "controller.";
+const OURS: &str = "an extension (ours, docs/beyond.md), not the dissertation's method";
+
+/// The label of `tde_margin`, if on.
+fn margin_label(factor: Option<f64>) -> Vec<String> {
+    factor
+        .map(|f| format!("{EXT}tde_margin = {f}: state limits tightened by the measured TDE error, {OURS}"))
+        .into_iter()
+        .collect()
+}
+
+impl HimpcSpec {
+    /// The labels of the joint damping and the TDE margin, if on.
+    fn extensions(&self) -> Vec<String> {
+        let mut v = margin_label(self.tde_margin);
+        if let Some(rho) = self.joint_damping {
+            let from = self.joint_damping_from.unwrap_or(1);
+            v.push(format!(
+                "{EXT}joint_damping = {rho}: ρ‖q̈ + K_V q̇‖² of the predicted joint motion in the cost of every level from level {from} on, {OURS}"
+            ));
+        }
+        v
     }
 }
 
@@ -331,4 +377,37 @@ fn tde_margin(factor: Option<f64>, window: Option<usize>) -> ExperimentResult<Op
         }),
         (None, None) => Ok(None),
     }
+}
+
+/// `controller.joint_damping`, `joint_damping_kv` and `joint_damping_from`: the term or none; the
+/// latter two need the first.
+fn joint_damping(
+    weight: Option<f64>,
+    kv: Option<f64>,
+    from: Option<usize>,
+) -> ExperimentResult<Option<JointDamping>> {
+    let needs = |key: &str, value: String| ExperimentError::Scenario {
+        key: format!("controller.{key}"),
+        value,
+        reason: "needs controller.joint_damping (its weight ρ)".into(),
+    };
+    let Some(weight) = weight else {
+        return match (kv, from) {
+            (Some(kv), _) => Err(needs("joint_damping_kv", format!("{kv}"))),
+            (None, Some(from)) => Err(needs("joint_damping_from", format!("{from}"))),
+            (None, None) => Ok(None),
+        };
+    };
+    let first_level = match from {
+        None => 0,
+        Some(0) => {
+            return Err(ExperimentError::Scenario {
+                key: "controller.joint_damping_from".into(),
+                value: "0".into(),
+                reason: "levels count from 1".into(),
+            })
+        }
+        Some(l) => l - 1,
+    };
+    Ok(Some(JointDamping { weight, kv: kv.unwrap_or(10.0), first_level }))
 }

@@ -44,6 +44,10 @@ pub struct TaskBaselineSpec {
     /// With `tde_inertia = "model"`/`"model_diagonal"`: M̂(q) × this (1; ours, docs/beyond.md).
     #[serde(default)]
     pub model_scale: Option<f64>,
+    /// With `tde_inertia = "model"`/`"model_diagonal"`: rotor inertia added to M̂(q)'s diagonal
+    /// after the scale, kg·m² per joint (none; ours, docs/beyond.md).
+    #[serde(default)]
+    pub model_armature: Option<ScalarOrVec>,
 }
 
 impl TaskBaselineSpec {
@@ -125,6 +129,7 @@ impl ControllerSection for TdeosfKind {
             tde_inertia: &self.0.tde_inertia,
             model: &self.0.model,
             model_scale: &self.0.model_scale,
+            model_armature: &self.0.model_armature,
         })
     }
 }
