@@ -50,9 +50,40 @@ pub(crate) fn solve_l(l: &DMatrix<f64>, y: &mut [f64]) {
     }
 }
 
+/// a·b with four accumulators (no bounds checks in the loop).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0; 4];
+    let mut i = 0;
+    while i + 4 <= n {
+        for k in 0..4 {
+            acc[k] += a[i + k] * b[i + k];
+        }
+        i += 4;
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    while i < n {
+        s += a[i] * b[i];
+        i += 1;
+    }
+    s
+}
+
+/// y ← L⁻ᵀy (L lower triangular, column-major), by contiguous column dot products.
+pub(crate) fn solve_lt(l: &DMatrix<f64>, y: &mut [f64]) {
+    let n = y.len();
+    let ls = l.as_slice();
+    for i in (0..n).rev() {
+        let (head, tail) = y.split_at_mut(i + 1);
+        head[i] = (head[i] - dot(&ls[i * n + i + 1..(i + 1) * n], tail)) / ls[i * n + i];
+    }
+}
+
 /// y ← L⁻ᵀy, from L's rows (`l_rows[i·n + j]` = L_ij): back substitution with Lᵀ by
-/// contiguous updates y[..i] −= yᵢ·L[i, ..i], which have no reduction to wait on.
-pub(crate) fn solve_lt(l_rows: &[f64], y: &mut [f64]) {
+/// contiguous updates y[..i] −= yᵢ·L[i, ..i], which have no reduction to wait on (the row-span
+/// mode, [`Solver::use_row_spans`]).
+pub(crate) fn solve_lt_rows(l_rows: &[f64], y: &mut [f64]) {
     let n = y.len();
     for i in (0..n).rev() {
         let row = &l_rows[i * n..i * n + i + 1];
@@ -107,10 +138,8 @@ impl Solver {
                 l[(i, j)] /= d;
             }
         }
-        for i in 0..n {
-            for j in 0..n {
-                self.l_rows[i * n + j] = self.l[(i, j)];
-            }
+        if self.row_spans {
+            self.copy_factor_rows();
         }
         let mtot = self.me + self.mc;
         // Bound columns L⁻¹eᵢ (zero above row i), column-oriented forward substitution.
@@ -129,6 +158,17 @@ impl Solver {
             self.row_norm2[k] = self.mt.column(k).rows(i, n - i).norm_squared();
         }
         Ok(())
+    }
+
+    /// L's rows into `l_rows` (the row-span mode's solves with Lᵀ).
+    pub(crate) fn copy_factor_rows(&mut self) {
+        let n = self.n;
+        self.l_rows.resize(n * n, 0.0);
+        for i in 0..n {
+            for j in 0..n {
+                self.l_rows[i * n + j] = self.l[(i, j)];
+            }
+        }
     }
 
     /// Columns of mt = L⁻¹ (row k)ᵀ for the rows of Aₑ and C. A sparse row is a combination of

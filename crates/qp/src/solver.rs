@@ -2,7 +2,7 @@
 //! their input checks and the shift to the least-distance problem, and the results.
 
 use crate::check::{check_dims, check_finite, check_interval};
-use crate::factor::{dot_short, solve_l, solve_lt};
+use crate::factor::{dot8, dot_short, solve_l, solve_lt, solve_lt_rows};
 use crate::{Active, InputError, Settings, Side, Status};
 use nalgebra::{DMatrix, DVector};
 use std::time::Instant;
@@ -14,13 +14,16 @@ pub struct Solver {
     pub(crate) n: usize,
     pub(crate) me: usize,
     pub(crate) mc: usize,
-    /// Cholesky factor L of H (lower), and its rows (`l_rows[i·n + j]` = L_ij) for solves with Lᵀ.
+    /// Cholesky factor L of H (lower), and with [`Solver::use_row_spans`] its rows
+    /// (`l_rows[i·n + j]` = L_ij) for solves with Lᵀ.
     pub(crate) l: DMatrix<f64>,
     pub(crate) l_rows: Vec<f64>,
+    /// The row-span mode ([`Solver::use_row_spans`]).
+    pub(crate) row_spans: bool,
     /// [Aₑ; C] as given (kept to refactor after [`Solver::update_hessian`]).
     pub(crate) rows: DMatrix<f64>,
-    /// The same rows row-major, and per row the columns from its first to one past its last
-    /// nonzero: the shift of a row's bounds is that row times H⁻¹f over its span only.
+    /// With [`Solver::use_row_spans`], the same rows row-major, and per row the columns from its
+    /// first to one past its last nonzero.
     pub(crate) rows_rm: Vec<f64>,
     pub(crate) row_span: Vec<(usize, usize)>,
     /// Set when [`Solver::update_hessian`] was given an H it cannot factor.
@@ -130,10 +133,11 @@ impl Solver {
             me,
             mc,
             l,
-            l_rows: vec![0.0; n * n],
+            l_rows: Vec::new(),
+            row_spans: false,
             rows: DMatrix::zeros(mtot, n),
-            rows_rm: vec![0.0; mtot * n],
-            row_span: vec![(0, 0); mtot],
+            rows_rm: Vec::new(),
+            row_span: Vec::new(),
             broken: None,
             mt: DMatrix::zeros(n, mall),
             bounds_on: false,
@@ -201,8 +205,31 @@ impl Solver {
         check_finite("c", c)?;
         self.rows.view_mut((0, 0), (self.me, self.n)).copy_from(a_eq);
         self.rows.view_mut((self.me, 0), (self.mc, self.n)).copy_from(c);
-        let n = self.n;
-        for k in 0..self.me + self.mc {
+        if self.row_spans {
+            self.copy_row_spans();
+        }
+        Ok(())
+    }
+
+    /// Products with the rows over their nonzero spans, from the rows themselves, in place of
+    /// the dense rows of M = [Aₑ; C]L⁻ᵀ: each row's bound shift as aₖ·H⁻¹f, and with simple
+    /// bounds each row's value as aₖ·(L⁻ᵀv), where L⁻ᵀv is solved for the bounds anyway. For rows
+    /// with leading and trailing zeros (an MPC's prediction rows are triangular) this is about
+    /// half the work; the result is the same up to rounding (the sums are taken in another
+    /// order), so a caller whose results must stay bit-identical keeps the default. Kept through
+    /// [`Solver::update_constraints`] and [`Solver::update_hessian`]; allocates once, here.
+    pub fn use_row_spans(&mut self) {
+        self.row_spans = true;
+        self.copy_factor_rows();
+        self.copy_row_spans();
+    }
+
+    /// The rows row-major with their nonzero spans (the row-span mode).
+    fn copy_row_spans(&mut self) {
+        let (n, mtot) = (self.n, self.me + self.mc);
+        self.rows_rm.resize(mtot * n, 0.0);
+        self.row_span.resize(mtot, (0, 0));
+        for k in 0..mtot {
             let row = &mut self.rows_rm[k * n..(k + 1) * n];
             for (j, r) in row.iter_mut().enumerate() {
                 *r = self.rows[(k, j)];
@@ -211,7 +238,6 @@ impl Solver {
             let last = row.iter().rposition(|&r| r != 0.0).map_or(0, |i| i + 1);
             self.row_span[k] = (first, last.max(first));
         }
-        Ok(())
     }
 
     /// [`Solver::update_hessian`] and [`Solver::update_constraints`] in one: H, Aₑ and C replaced,
@@ -336,15 +362,19 @@ impl Solver {
         // w0 = L⁻¹f; the unconstrained v-problem has v = Lᵀx + w0, x_free = −L⁻ᵀw0.
         self.x_free.as_mut_slice().copy_from_slice(f.as_slice());
         solve_l(&self.l, self.x_free.as_mut_slice());
-        // xw = L⁻ᵀw0 = H⁻¹f: the shift of the simple bounds, and (times a row) of the rows.
-        self.xw.as_mut_slice().copy_from_slice(self.x_free.as_slice());
-        solve_lt(&self.l_rows, self.xw.as_mut_slice());
-        // Row k: a_k x = a_k L⁻ᵀ (v − w0) = M_k v − M_k w0, with M_k w0 = a_k H⁻¹f = a_k xw
-        // (over the row's nonzero span: cheaper than the dense M_k).
+        if self.row_spans {
+            // xw = L⁻ᵀw0 = H⁻¹f: the shift of the simple bounds, and (times a row) of the rows.
+            self.xw.as_mut_slice().copy_from_slice(self.x_free.as_slice());
+            solve_lt_rows(&self.l_rows, self.xw.as_mut_slice());
+        }
+        // Row k: a_k x = a_k L⁻ᵀ (v − w0) = M_k v − M_k w0, with M_k w0 = a_k H⁻¹f = a_k xw.
         for k in 0..me + mc {
-            let (first, last) = self.row_span[k];
-            let shift =
-                dot_short(&self.rows_rm[k * n + first..k * n + last], &self.xw.as_slice()[first..last]);
+            let shift = if self.row_spans {
+                let (first, last) = self.row_span[k];
+                dot_short(&self.rows_rm[k * n + first..k * n + last], &self.xw.as_slice()[first..last])
+            } else {
+                dot8(&self.mt.as_slice()[k * n..(k + 1) * n], self.x_free.as_slice())
+            };
             let (lo, hi, sc) = if k < me {
                 (b_eq[k], b_eq[k], b_eq[k].abs())
             } else {
@@ -362,6 +392,10 @@ impl Solver {
         self.bounds_on = bounds.is_some();
         match bounds {
             Some((lb, ub)) => {
+                if !self.row_spans {
+                    self.xw.as_mut_slice().copy_from_slice(self.x_free.as_slice());
+                    solve_lt(&self.l, self.xw.as_mut_slice());
+                }
                 for i in 0..n {
                     let (a, b, shift) = (lb[i], ub[i], self.xw[i]);
                     let sc = finite_abs(a).max(finite_abs(b));
@@ -397,7 +431,7 @@ impl Solver {
             for i in 0..n {
                 self.x[i] = self.v[i] - self.x_free[i];
             }
-            solve_lt(&self.l_rows, self.x.as_mut_slice());
+            solve_lt(&self.l, self.x.as_mut_slice());
         }
         self.y_eq.as_mut_slice().fill(0.0);
         self.y_row.as_mut_slice().fill(0.0);

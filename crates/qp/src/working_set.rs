@@ -2,7 +2,7 @@
 //! rows of working entries, products with M, factorizing a new row, solving with G, removing an
 //! entry and refactoring after it.
 
-use crate::factor::{dot8, dot_short, solve_lt};
+use crate::factor::{dot8, dot_short, solve_lt, solve_lt_rows};
 use crate::Solver;
 
 impl Solver {
@@ -32,16 +32,15 @@ impl Solver {
         sa * sb * dot8(&mt[a * n + s..(a + 1) * n], &mt[b * n + s..(b + 1) * n])
     }
 
-    /// `mv` = Mv. With the simple bounds: one triangular solve t = L⁻ᵀv (their values, x + xw),
-    /// and each general row as a_k·t over its nonzero span (M_k v = a_k L⁻ᵀv), cheaper than the
-    /// dense M_k; without them, the dense products.
+    /// `mv` = Mv: a product for the general rows, one triangular solve (x + xw = L⁻ᵀv) for the
+    /// simple bounds; in the row-span mode with bounds, each row as a_k·(L⁻ᵀv) over its span.
     pub(crate) fn compute_mv(&mut self) {
         let (mg, n) = (self.me + self.mc, self.n);
-        if self.bounds_on {
+        if self.row_spans && self.bounds_on {
             let (rows, t) = self.mv.as_mut_slice().split_at_mut(mg);
             let t = &mut t[..n];
             t.copy_from_slice(self.v.as_slice());
-            solve_lt(&self.l_rows, t);
+            solve_lt_rows(&self.l_rows, t);
             for (k, (mvk, &(first, last))) in rows.iter_mut().zip(&self.row_span).enumerate() {
                 *mvk = dot_short(&self.rows_rm[k * n + first..k * n + last], &t[first..last]);
             }
@@ -50,6 +49,11 @@ impl Solver {
         let (mt, v) = (self.mt.as_slice(), self.v.as_slice());
         for (mvk, col) in self.mv.as_mut_slice()[..mg].iter_mut().zip(mt.chunks_exact(n)) {
             *mvk = dot8(col, v);
+        }
+        if self.bounds_on {
+            let t = &mut self.mv.as_mut_slice()[mg..mg + n];
+            t.copy_from_slice(self.v.as_slice());
+            solve_lt(&self.l, t);
         }
     }
 

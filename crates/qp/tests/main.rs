@@ -12,6 +12,7 @@ mod bounds;
 mod cases;
 mod common;
 mod random;
+mod row_spans;
 mod update_hessian;
 mod work_limits;
 

@@ -756,7 +756,9 @@ impl Block {
         }
         let a_eq = DMatrix::zeros(0, nx);
         let gdt = joints.iter().map(|&j| cfg.g_bar[j] * cfg.sample_time).collect();
-        let solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
+        let mut solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
+        // The prediction rows are triangular in U (no input acts on an earlier state).
+        solver.use_row_spans();
         // The solver accepted H as positive definite, so its Cholesky factor exists.
         let h_inv = h
             .clone()
@@ -769,7 +771,8 @@ impl Block {
         let ns = 2 * m;
         let (h_soft, c_soft) = soft_matrices(&h, &c, n_vel, n_state, m, cfg.soft.weight);
         let a_eq_soft = DMatrix::zeros(0, nx + ns);
-        let soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
+        let mut soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
+        soft_solver.use_row_spans();
         let mut f_soft = DVector::zeros(nx + ns);
         f_soft.rows_mut(nx, ns).fill(cfg.soft.penalty);
         let mut lb_soft = DVector::zeros(nx + ns);
