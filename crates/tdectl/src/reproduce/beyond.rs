@@ -1,7 +1,7 @@
 //! Beyond the dissertation — ours, not the dissertation's (docs/beyond.md): each extension beside
 //! the literal method on the experiment it answers. RT4 from the singular start with an unmodelled
 //! 0.5 kg payload (the literal HIMPC; configuration-aware TDE on three perturbed models with the
-//! joint damping and the TDE-error margin), Ch. 3 S4 with the margin, S1 with IMPC's terminal
+//! joint damping of the lowest level and the TDE-error margin), Ch. 3 S4 with the margin, S1 with IMPC's terminal
 //! cost beside TDC, and Table 2.1's IBS with the adaptive TDE inertia on ideal encoders.
 
 use super::report::{failed_row, Row, Section, Table};
@@ -14,7 +14,8 @@ const EXTENDED: &[&str] = &[
     "controller.tde_inertia=\"model\"",
     "controller.model=\"perturbed\"",
     "controller.model_scale=0.6",
-    "controller.joint_damping=0.1",
+    "controller.joint_damping=10.0",
+    "controller.joint_damping_from=3",
     "controller.tde_margin=2",
 ];
 const SEEDS: [u64; 3] = [1, 2, 3];
@@ -39,7 +40,7 @@ fn cases() -> Vec<Case> {
         v.push((
             format!("bd-rt4-ext-{seed}"),
             "RT4 + 0.5 kg",
-            format!("0.6·M̂(q) perturbed (seed {seed}) + joint damping + margin (ours)"),
+            format!("0.6·M̂(q) perturbed (seed {seed}) + joint damping 10 in level 3 + margin (ours)"),
             rt4,
             o,
         ));
@@ -100,10 +101,10 @@ fn rms(s: &Summary) -> String {
 
 pub(super) fn evaluate(c: &Ctx) -> Section {
     let mut sec = c.section();
-    sec.claim = Some("not a claim of the dissertation: the extensions of docs/beyond.md (configuration-aware and adaptive TDE, joint damping in every HIMPC level, state limits tightened by the measured TDE error, IMPC with a terminal cost) beside the literal method — ours".into());
+    sec.claim = Some("not a claim of the dissertation: the extensions of docs/beyond.md (configuration-aware and adaptive TDE, joint damping in the lower HIMPC levels, state limits tightened by the measured TDE error, IMPC with a terminal cost) beside the literal method — ours".into());
     let mut t = Table::new(
         "runs",
-        "Each extension beside the literal method: status, RMS of the first three coordinates (RT4: the TCP, m; otherwise the joints, rad), the worst velocity excess (rad/s, with its time beyond the limit), the average cost (3.63) where the scenario has one. Measured: the dissertation has no such numbers. RT4's three extended runs are three perturbed nominal models (seeds 1–3); tools/beyond_rt4_seeds.py runs twenty.",
+        "Each extension beside the literal method: status, RMS of the first three coordinates (RT4: the TCP, m; otherwise the joints, rad), the worst velocity excess (rad/s, with its time beyond the limit), the average cost (3.63) where the scenario has one. Measured: the dissertation has no such numbers. RT4's three extended runs are three perturbed nominal models (seeds 1–3); tools/beyond_seeds.py runs twenty.",
         &["experiment", "variant", "status", "RMS", "velocity excess", "cost (3.63)"],
     );
     t.label_cells = 2;
