@@ -24,13 +24,17 @@ use tdectl_control::abs::{nominal_model, Abs, AbsConfig};
 use tdectl_control::aismc::{Aismc, AismcConfig, Barrier};
 use tdectl_control::asmc::{Asmc, AsmcConfig};
 use tdectl_control::computed_torque::{ComputedTorque, ComputedTorqueConfig};
-use tdectl_control::himpc::{Himpc, HimpcConfig};
+use tdectl_control::himpc::{Himpc, HimpcConfig, JointDamping};
 use tdectl_control::hqp::{Hqp, HqpConfig};
 use tdectl_control::ibs::{Ibs, IbsConfig, TdcConfig};
 use tdectl_control::impc::{Impc, ImpcConfig};
+use tdectl_control::margin::TdeMarginConfig;
 use tdectl_control::osf::{Osf, OsfConfig};
 use tdectl_control::pd::{Pd, PdConfig};
 use tdectl_control::task::Tasks;
+use tdectl_control::tde::{InertiaPart, TdeModel};
+use tdectl_control::tde_adaptive::AdaptiveSettings;
+use tdectl_control::tde_inertia::{ModelInertia, ModelInertiaConfig};
 use tdectl_control::tdeosf::{Tdeosf, TdeosfConfig};
 use tdectl_control::{
     ControlError, Controller, JointTarget, Measurement, ReferenceSample, TaskKind, TaskTarget,
@@ -682,6 +686,40 @@ fn impc_dense() {
     run_all(&robot, vec![case], 400);
 }
 
+/// IMPC with the extensions of docs/beyond.md (ours): the terminal cost and the TDE-error margin,
+/// realised with a nominal model's M̂(q) (split) or the adaptive M̄ (dense).
+fn impc_extended(robot: &Robot, split_joints: bool) -> Case {
+    let lim = planar_limit(robot);
+    let cfg = ImpcConfig {
+        split_joints,
+        terminal_cost: true,
+        tde_margin: Some(TdeMarginConfig { factor: 2.0, window: 100 }),
+        ..ImpcConfig::dissertation(TS, lim.clone(), robot.position.clone(), robot.velocity.clone())
+    };
+    let g_bar = cfg.g_bar.clone();
+    let impc = Box::new(Impc::new(cfg).unwrap());
+    let model = nominal_model(&robot.model).unwrap();
+    let inertia = if split_joints {
+        TdeModel { model, part: InertiaPart::Full }
+    } else {
+        TdeModel { model, part: InertiaPart::Adaptive(AdaptiveSettings::new(robot.n())) }
+    };
+    let ctl =
+        ModelInertia::new(impc, inertia, ModelInertiaConfig { g_bar, torque_limit: lim.clone() }).unwrap();
+    let name = if split_joints {
+        "impc + P + margin + M̂(q) (split)"
+    } else {
+        "impc + P + margin + adaptive M̄ (dense)"
+    };
+    Case::new(name, Box::new(ctl), lim, joint_template(3))
+}
+
+#[test]
+fn impc_with_the_extensions() {
+    let robot = Robot::planar3();
+    run_all(&robot, vec![impc_extended(&robot, true), impc_extended(&robot, false)], 450);
+}
+
 // ---- task space (Ch. 4): planar3 with RT1's two levels, iiwa14 with RT4's three ----
 
 /// Table 4.1 / 4.5 gains: 200 / 10 on level 1, 50 / 5 below.
@@ -700,8 +738,9 @@ fn task_setting(robot: &Robot) -> (ReferenceSample, Vec<f64>, Vec<f64>) {
     }
 }
 
-/// HIMPC, HIQP and HIMPC with null-space damping, with these numbers of steps (0 leaves one out).
-fn himpc_cases(robot: &Robot, steps: [usize; 3]) -> Vec<Case> {
+/// HIMPC, HIQP, HIMPC with null-space damping and HIMPC with the joint damping and the margin
+/// (ours), with these numbers of steps (0 leaves one out).
+fn himpc_cases(robot: &Robot, steps: [usize; 4]) -> Vec<Case> {
     let (template, lim, m_bar) = task_setting(robot);
     let base = HimpcConfig::dissertation(
         tasks(robot, &template),
@@ -711,10 +750,16 @@ fn himpc_cases(robot: &Robot, steps: [usize; 3]) -> Vec<Case> {
         robot.position.clone(),
         robot.velocity.clone(),
     );
+    let extended = HimpcConfig {
+        joint_damping: Some(JointDamping { kv: 10.0, weight: 10.0, first_level: 1 }),
+        tde_margin: Some(TdeMarginConfig { factor: 2.0, window: 100 }),
+        ..base.clone()
+    };
     let variants = [
         ("himpc", base.clone()),
         ("hiqp", base.clone().hiqp()),
         ("himpc (null damping 10)", HimpcConfig { null_damping: Some(10.0), ..base }),
+        ("himpc + joint damping 10 from level 2 + margin (ours)", extended),
     ];
     let robot_name = if robot.n() == 3 { "planar3" } else { "iiwa14" };
     variants
@@ -754,14 +799,14 @@ fn baseline_cases(robot: &Robot) -> Vec<Case> {
 #[test]
 fn himpc_planar3() {
     let robot = Robot::planar3();
-    let cases = himpc_cases(&robot, [STEPS, 0, 0]);
+    let cases = himpc_cases(&robot, [STEPS, 0, 0, STEPS]);
     run_all(&robot, cases, 500);
 }
 
 #[test]
 fn hiqp_and_himpc_with_null_damping_planar3() {
     let robot = Robot::planar3();
-    let cases = himpc_cases(&robot, [0, STEPS, STEPS]);
+    let cases = himpc_cases(&robot, [0, STEPS, STEPS, 0]);
     run_all(&robot, cases, 510);
 }
 
@@ -770,7 +815,7 @@ fn hiqp_and_himpc_with_null_damping_planar3() {
 #[test]
 fn himpc_hiqp_iiwa14() {
     let robot = Robot::iiwa14();
-    let cases = himpc_cases(&robot, [IIWA_HIMPC_STEPS, STEPS, IIWA_HIMPC_STEPS]);
+    let cases = himpc_cases(&robot, [IIWA_HIMPC_STEPS, STEPS, IIWA_HIMPC_STEPS, IIWA_HIMPC_STEPS]);
     run_all(&robot, cases, 600);
 }
 
