@@ -5,10 +5,12 @@
 // Built and run by tools/sidebyside/run.sh; the problem is
 //   min 1/2 x'Hx + f'x  s.t.  Aeq x = beq,  l <= C x <= u,  lb <= x <= ub.
 //
-//   qp_bench FILE --reps R [--only daqp|qpoases|proxsuite] [--prox-eps E] [--prox-max-iter K]
+//   qp_bench FILE --reps R [--only daqp|qpoases|proxsuite] [--daqp-primal-tol T] [--prox-eps E]
+//            [--prox-max-iter K]
 //
 // proxsuite runs with eps_abs = E (default 1e-9), eps_rel = 0 and at most K (default 1000)
-// iterations; qpOASES with its default options; DAQP with its default settings.
+// iterations; qpOASES with its default options; DAQP with its default settings but primal_tol
+// (--daqp-primal-tol, default 1e-10 as tdectl's).
 //
 // Prints one JSON object per solver and mode: the time of one controller step (all of that
 // step's QPs, e.g. one per joint for IMPC, all levels for HIMPC) in µs, p50/p99/p99.9/max over
@@ -177,14 +179,27 @@ struct Solver {
   virtual bool solve(const Problem &pr, const Record &r, Vec &x) = 0;
 };
 
+// DAQP's defaults but for primal_tol: DAQP accepts an absolute violation of 1e-6 by default;
+// on IMPC's position rows (row norms down to 8e-5) that moves x by up to 1e-2 from the exact
+// optimum, so it is set to tdectl's 1e-10 (tdectl: relative to 1 + |bound|). --daqp-primal-tol.
+static double daqp_primal_tol = 1e-10;
+static DAQPSettings daqp_settings() {
+  DAQPSettings s;
+  daqp_default_settings(&s);
+  s.primal_tol = daqp_primal_tol;
+  return s;
+}
+
 struct DaqpHot : Solver {
   DAQPProblem qp{};
   DAQPWorkspace work{};
+  DAQPSettings settings = daqp_settings();
   std::vector<int> sense;
   Vec lam;
   bool set_up = false;
   ~DaqpHot() override {
     if (set_up) {
+      work.settings = nullptr;  // ours, not DAQP's to free
       free_daqp_workspace(&work);
       free_daqp_ldp(&work);
     }
@@ -203,7 +218,7 @@ struct DaqpHot : Solver {
       for (int j = 0; j < nm.meq; ++j) sense[nm.n + j] = DAQP_ACTIVE + DAQP_IMMUTABLE;
       qp.sense = sense.data();
       lam.resize(qp.m);
-      work.settings = nullptr;
+      work.settings = &settings;
       if (setup_daqp(&qp, &work, nullptr) < 0) return false;
       set_up = true;
     } else {
@@ -240,12 +255,14 @@ struct DaqpCold : Solver {
     qp.sense = sense.data();
     Vec lam(qp.m);
     DAQPWorkspace work{};
-    work.settings = nullptr;
+    DAQPSettings settings = daqp_settings();
+    work.settings = &settings;
     if (setup_daqp(&qp, &work, nullptr) < 0) return false;
     DAQPResult res{};
     res.x = x.data();
     res.lam = lam.data();
     daqp_solve(&res, &work);
+    work.settings = nullptr;
     free_daqp_workspace(&work);
     free_daqp_ldp(&work);
     return res.exitflag > 0;
@@ -364,7 +381,7 @@ template <class MakeSolver> static void bench(const Problem &pr, const char *sol
   std::vector<double> times;
   times.reserve(pr.steps.size() * reps);
   double max_dx = 0;
-  size_t failed = 0, compared = 0;
+  size_t failed = 0, compared = 0, worst = 0;
   size_t nqp = pr.names.size();
   std::vector<Vec> xs(nqp);
   for (size_t k = 0; k < nqp; ++k) xs[k].assign(pr.names[k].n, 0.0);
@@ -386,23 +403,28 @@ template <class MakeSolver> static void bench(const Problem &pr, const char *sol
           if (!ok[i]) ++failed;
           if (!r.solved || !ok[i]) continue;
           ++compared;
-          for (int j = 0; j < pr.names[r.qp].n; ++j) max_dx = std::max(max_dx, std::abs(xs[r.qp][j] - r.x[j]));
+          for (int j = 0; j < pr.names[r.qp].n; ++j) {
+            double d = std::abs(xs[r.qp][j] - r.x[j]);
+            if (d > max_dx) max_dx = d, worst = i;
+          }
         }
       }
     }
   }
   std::printf(
       "{\"solver\": \"%s\", \"mode\": \"%s\", \"steps\": %zu, \"reps\": %d, \"qps\": %zu, \"failed\": %zu, "
-      "\"compared\": %zu, \"max_abs_dx\": %.3e, \"step_time_us\": {\"p50\": %.3f, \"p99\": %.3f, \"p999\": %.3f, "
+      "\"compared\": %zu, \"max_abs_dx\": %.3e, \"worst_step\": %d, \"worst_qp\": \"%s\", \"step_time_us\": {\"p50\": %.3f, \"p99\": %.3f, \"p999\": %.3f, "
       "\"max\": %.3f}}\n",
-      solver, mode, pr.steps.size(), reps, pr.recs.size(), failed, compared, max_dx, pct(times, 50), pct(times, 99),
+      solver, mode, pr.steps.size(), reps, pr.recs.size(), failed, compared, max_dx, pr.recs[worst].step,
+      pr.names[pr.recs[worst].qp].name.c_str(), pct(times, 50), pct(times, 99),
       pct(times, 99.9), pct(times, 100));
   std::fflush(stdout);
 }
 
 int main(int argc, char **argv) {
   if (argc < 2) {
-    std::cerr << "usage: qp_bench FILE [--reps R] [--only SOLVER] [--prox-eps E] [--prox-max-iter K]\n";
+    std::cerr << "usage: qp_bench FILE [--reps R] [--only SOLVER] [--daqp-primal-tol T] [--prox-eps E] "
+                 "[--prox-max-iter K]\n";
     return 2;
   }
   std::string path = argv[1], only;
@@ -412,6 +434,7 @@ int main(int argc, char **argv) {
     if (a == "--reps") reps = std::atoi(argv[i + 1]);
     else if (a == "--only") only = argv[i + 1];
     else if (a == "--prox-eps") prox_eps = std::atof(argv[i + 1]);
+    else if (a == "--daqp-primal-tol") daqp_primal_tol = std::atof(argv[i + 1]);
     else if (a == "--prox-max-iter") prox_max_iter = std::atoi(argv[i + 1]);
     else {
       std::cerr << "unknown argument " << a << "\n";
