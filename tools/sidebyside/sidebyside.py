@@ -208,16 +208,19 @@ def dyn_part(args, out: Path) -> list[dict]:
         lock_t = [a for lk in tdectl_locks for a in ("--lock", lk)]
         lock_p = [a for lk in pin_locks for a in ("--lock", lk)]
         common = ["--urdf", ROOT / urdf, "--frame", frame, "--states", states, "--reps", str(args.dyn_reps)]
+        # values first (the agreement check), then the timings: `rounds` rounds, each running
+        # tdectl and every Pinocchio build once in turn; per function the least of the rounds'
+        # medians (so that a round slowed by another job on the machine does not count)
         vt = out / f"values-{label}-tdectl.txt"
         td = json.loads(run([args.time_dynamics, *common, *lock_t, "--values", vt]))
         a = read_values(vt)
-        entry = {"robot": label, "urdf": urdf, "frame": frame, "nv": td["nv"], "joints": td["joints"], "states": args.states, "tdectl_ns": td["ns_per_call"]}
-        variants = [("pinocchio", args.pin_dynamics)]
+        entry = {"robot": label, "urdf": urdf, "frame": frame, "nv": td["nv"], "joints": td["joints"], "states": args.states, "rounds": args.dyn_rounds}
+        variants = [("tdectl", args.time_dynamics, lock_t), ("pinocchio", args.pin_dynamics, lock_p)]
         if args.pin_dynamics_header_only:
-            variants.append(("pinocchio_header_only", args.pin_dynamics_header_only))
-        for key, binary in variants:
+            variants.append(("pinocchio_header_only", args.pin_dynamics_header_only, lock_p))
+        for key, binary, locks in variants[1:]:
             vp = out / f"values-{label}-{key}.txt"
-            pn = json.loads(run([binary, *common, *lock_p, "--values", vp]))
+            pn = json.loads(run([binary, *common, *locks, "--values", vp]))
             if td["joints"] != pn["joints"]:
                 raise RuntimeError(f"{label}: joint order differs: tdectl {td['joints']}, Pinocchio {pn['joints']}")
             b = read_values(vp)
@@ -227,10 +230,18 @@ def dyn_part(args, out: Path) -> list[dict]:
             for i, (la, lb) in enumerate(zip(a, b)):
                 q = quantities[i % 4]
                 diff[q] = max(diff[q], max(abs(x - y) for x, y in zip(la, lb)))
-            entry[f"{key}_ns"] = pn["ns_per_call"]
             entry[f"{key}_max_abs_diff"] = diff
             entry[f"{key}_world_vs_local_max_abs_diff"] = pn["world_vs_local_max_abs_diff"]
             vp.unlink()
+        for key, *_ in variants:
+            entry[f"{key}_ns"] = {}
+        for _ in range(args.dyn_rounds):
+            for key, binary, locks in variants:
+                t = json.loads(run([binary, *common, *locks]))["ns_per_call"]
+                for fn, v in t.items():
+                    best = entry[f"{key}_ns"].get(fn)
+                    if best is None or v["median"] < best["median"]:
+                        entry[f"{key}_ns"][fn] = v
         for p in (states, vt):
             p.unlink()
         results.append(entry)
@@ -305,7 +316,7 @@ def markdown(report: dict) -> str:
         lines.append("")
     if report.get("dynamics"):
         hdr = any("pinocchio_header_only_ns" in r for r in report["dynamics"])
-        lines.append("### Dynamics: ns per call (median of the passes over all states)")
+        lines.append("### Dynamics: ns per call (median of the passes over all states; least of the rounds)")
         lines.append("")
         lines.append(
             "Pinocchio = the wheel's prebuilt libpinocchio_default (PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION)"
@@ -347,6 +358,7 @@ def main() -> int:
     ap.add_argument("--tdectl-repeat", type=int, default=3, help="tdectl bench --repeat")
     ap.add_argument("--states", type=int, default=1000, help="random states per robot")
     ap.add_argument("--dyn-reps", type=int, default=50, help="timed passes over all states")
+    ap.add_argument("--dyn-rounds", type=int, default=3, help="rounds of timing runs, each library in turn")
     ap.add_argument("--tdectl", required=True)
     ap.add_argument("--qp-bench", required=True)
     ap.add_argument("--pin-dynamics", required=True)
@@ -355,7 +367,7 @@ def main() -> int:
     ap.add_argument("--out", required=True, help="a directory to create (scratch; removed files are the large ones)")
     args = ap.parse_args()
     if args.quick:
-        args.reps, args.tdectl_repeat, args.states, args.dyn_reps = 1, 1, 50, 5
+        args.reps, args.tdectl_repeat, args.states, args.dyn_reps, args.dyn_rounds = 1, 1, 50, 5, 1
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=False)
     report = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "tree": tree_state(), "busy_at_start": busy()}
