@@ -133,19 +133,28 @@ impl Solver {
         let mut add = usize::MAX;
         let mut add_s = 0.0;
         let mut viol: f64 = 0.0;
+        let ptol = self.settings.primal_tolerance;
+        let (mv, lo, hi) = (&self.mv.as_slice()[..mtot], &self.lo[..mtot], &self.hi[..mtot]);
+        let (scale, in_w) = (&self.scale[..mtot], &self.in_w[..mtot]);
         for j in 0..mtot {
-            let (up, down) = (self.mv[j] - self.hi[j], self.lo[j] - self.mv[j]);
-            viol = viol.max(up).max(down);
-            if self.in_w[j] {
+            let (up, down) = (mv[j] - hi[j], lo[j] - mv[j]);
+            // Comparisons in place of f64::max (no NaN here: finite Mv, checked bounds).
+            if up > viol {
+                viol = up;
+            }
+            if down > viol {
+                viol = down;
+            }
+            if in_w[j] {
                 continue;
             }
-            let tol = self.settings.primal_tolerance * self.scale[j];
-            if up > tol && up / self.scale[j] > best {
-                best = up / self.scale[j];
+            let tol = ptol * scale[j];
+            if up > tol && up / scale[j] > best {
+                best = up / scale[j];
                 add = j;
                 add_s = 1.0;
-            } else if down > tol && down / self.scale[j] > best {
-                best = down / self.scale[j];
+            } else if down > tol && down / scale[j] > best {
+                best = down / scale[j];
                 add = j;
                 add_s = -1.0;
             }
