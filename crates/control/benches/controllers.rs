@@ -1,9 +1,10 @@
 //! One `Controller::step` of each Chapter 2 controller on planar3 (the measurement varies a
 //! little each call, as in a loop), and of IMPC for N = 8, 12, 15, 30, one QP per joint and one
-//! dense QP, and of the Ch. 4 task-space baselines OSF, TDEOSF, HQP on planar3 (RT1's tasks) and
-//! iiwa14 (RT4's three levels, at a regular configuration), and of HIMPC (HIQP for N = 1) on
-//! planar3 (RT1's two levels; N = 1, 3, 5, 10) and iiwa14 (RT4-like 1, 2, 3 levels at N = 5; 3 levels
-//! at N = 1, 3, 10). `cargo bench -p tdectl-control`; results in BENCHMARKS.md.
+//! dense QP, with Scenario 1's limits and with Scenario 3's position limit, and of the Ch. 4
+//! task-space baselines OSF, TDEOSF, HQP on planar3 (RT1's tasks) and iiwa14 (RT4's three levels,
+//! at a regular configuration), and of HIMPC (HIQP for N = 1) on planar3 (RT1's two levels;
+//! N = 1, 3, 5, 10) and iiwa14 (RT4-like 1, 2, 3 levels at N = 5; 3 levels at N = 1, 3, 10).
+//! `cargo bench -p tdectl-control`; results in BENCHMARKS.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -73,16 +74,31 @@ fn sinusoid(t: f64) -> JointTarget {
 }
 
 /// One IMPC step along the sinusoid: 1000 precomputed (measurement, reference with an N-sample
-/// preview) pairs 1 ms apart, cycled, so the warm start sees a moving problem as in a loop.
+/// preview) pairs 1 ms apart, cycled, so the warm start sees a moving problem as in a loop. With
+/// Scenario 1's limits (±2 rad: none active), and with Scenario 3's 1.1 rad ("S3/…"), where the
+/// measurement is held at 1.09 rad (at rest) while the lagged reference is beyond it, as the arm
+/// rides its limit in the closed loop: position rows active on joint 3.
 fn bench_impc(c: &mut Criterion) {
     let dt = 1e-3;
     let mut g = c.benchmark_group("impc_planar3");
+    for (prefix, q_limit) in [("", 2.0), ("S3/", 1.1)] {
+        bench_impc_limits(&mut g, dt, prefix, q_limit);
+    }
+    g.finish();
+}
+
+fn bench_impc_limits(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    dt: f64,
+    prefix: &str,
+    q_limit: f64,
+) {
     for split in [true, false] {
         for horizon in [8, 12, 15, 30] {
             let cfg = ImpcConfig {
                 horizon,
                 split_joints: split,
-                ..ImpcConfig::dissertation(dt, vec![4.0; 3], vec![(-2.0, 2.0); 3], vec![2.0; 3])
+                ..ImpcConfig::dissertation(dt, vec![4.0; 3], vec![(-q_limit, q_limit); 3], vec![2.0; 3])
             };
             let mut ctl = Impc::new(cfg).unwrap();
             let cases: Vec<(Measurement, ReferenceSample)> = (0..1000)
@@ -96,6 +112,12 @@ fn bench_impc(c: &mut Criterion) {
                     meas.q.copy_from(&lag.q);
                     meas.v.copy_from(&lag.v);
                     meas.a.copy_from(&lag.a);
+                    for j in 0..3 {
+                        if lag.q[j].abs() > q_limit - 0.01 {
+                            meas.q[j] = (q_limit - 0.01).copysign(lag.q[j]);
+                            (meas.v[j], meas.a[j]) = (0.0, 0.0);
+                        }
+                    }
                     let mut reference = ReferenceSample::joint(t, now);
                     reference.preview = (1..=horizon)
                         .map(|i| ReferenceSample::joint(t + i as f64 * dt, sinusoid(t + i as f64 * dt)))
@@ -103,7 +125,7 @@ fn bench_impc(c: &mut Criterion) {
                     (meas, reference)
                 })
                 .collect();
-            let name = format!("N={horizon}/{}", if split { "split" } else { "dense" });
+            let name = format!("{prefix}N={horizon}/{}", if split { "split" } else { "dense" });
             let mut meas = Measurement::zeros(3);
             let mut k = 0usize;
             g.bench_function(&name, |b| {
@@ -127,7 +149,6 @@ fn bench_impc(c: &mut Criterion) {
             });
         }
     }
-    g.finish();
 }
 
 fn task(name: &str, kind: TaskKind, level: usize, x: &[f64]) -> TaskTarget {
