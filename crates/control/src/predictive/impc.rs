@@ -231,8 +231,9 @@ pub struct ImpcConfig {
     pub qp: QpSettings,
     /// Solve one QP per joint instead of one for all (default true). With diagonal ḡ, Q and R
     /// (all the dissertation uses) (3.10) separates by joint exactly — no term or constraint
-    /// couples two joints — so both give the same torques; per joint is 1.2–1.3× faster for
-    /// three joints (BENCHMARKS.md). `false` solves the single dense QP of Sec. 3.4.1.
+    /// couples two joints — so both give the same torques; per joint is 1.2× faster at the
+    /// median for three joints, and with active limits its p99 less than half
+    /// (BENCHMARKS.md). `false` solves the single dense QP of Sec. 3.4.1.
     pub split_joints: bool,
     /// Not in the dissertation: |Δu| ≤ τ̇_max·T_s per joint, τ̇_max in N·m/s (module docs,
     /// "Torque-rate limits"); `None` (the default) for none.
