@@ -93,10 +93,16 @@ pub fn gravity_torque<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Resul
 }
 
 /// Composite rigid-body algorithm: the full symmetric M(q) into `data.m`.
+///
+/// Like Pinocchio's CRBA in its local convention it needs the joints' placements in their parents
+/// only: it writes `data.li_m_i` but not the world placements `data.o_m_i` (call
+/// [`crate::forward_kinematics`] for frame placements at this q).
 pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMatrix<f64>> {
     check_data(model, data)?;
     check_vector("q", q, model.nv())?;
-    fk_unchecked(model, data, q);
+    for &i in model.topological_order() {
+        data.li_m_i[i] = joint_placement(&model.joints()[i], q[i]);
+    }
     for i in 0..model.nv() {
         data.ycrb[i] = *model.body_inertia(i);
     }
@@ -186,7 +192,9 @@ pub fn coriolis_matrix<'d>(
 
 /// Articulated-body algorithm: q̈ = M(q)⁻¹(τ − h(q, q̇)) into `data.ddq`.
 ///
-/// Fails with [`ModelError::SingularInertia`] where an articulated inertia vanishes.
+/// Fails with [`ModelError::SingularInertia`] where an articulated inertia vanishes. Like
+/// Pinocchio's ABA in its local convention it writes `data.li_m_i` but not the world placements
+/// `data.o_m_i` (call [`crate::forward_kinematics`] for frame placements at this q).
 pub fn aba<'d>(
     model: &Model,
     data: &'d mut Data,
@@ -204,16 +212,7 @@ pub fn aba<'d>(
         let j = &model.joints()[i];
         let x = joint_placement(j, q[i]);
         data.li_m_i[i] = x;
-        let vp = match j.parent {
-            Some(p) => {
-                data.o_m_i[i] = data.o_m_i[p].compose(&x);
-                data.v[p]
-            }
-            None => {
-                data.o_m_i[i] = x;
-                Motion::zero()
-            }
-        };
+        let vp = j.parent.map_or(Motion::zero(), |p| data.v[p]);
         let vj = Motion { linear: j.subspace.linear * v[i], angular: j.subspace.angular * v[i] };
         let vi = x.inverse_act_motion(&vp).add_scaled(&vj, 1.0);
         data.v[i] = vi;
@@ -235,11 +234,13 @@ pub fn aba<'d>(
         data.d[i] = d;
         data.uu[i] = uu;
         if let Some(p) = j.parent {
-            let ia: Matrix6<f64> = data.ia[i] - u * u.transpose() / d;
+            // IAᵃ = IA − u uᵀ/d (one division a row, not one an entry).
+            let ud = u / d;
+            let ia: Matrix6<f64> = data.ia[i] - u * ud.transpose();
             let c = data.cc[i].to_vector();
             let pa = data.pa[i] + ia * c + u * (uu / d);
             let x = &data.li_m_i[i];
-            data.ia[p] += x.act_symmetric6(&ia);
+            x.add_act_symmetric6(&ia, &mut data.ia[p]);
             let fp = x.act_force(&force_from(&pa));
             data.pa[p] += fp.to_vector();
         }

@@ -6,7 +6,7 @@
 use crate::data::Data;
 use crate::error::{check_data, check_vector, Result};
 use crate::model::{FrameId, Joint, JointKind, Model};
-use crate::spatial::{axis_angle, Mat3, Motion, Placement};
+use crate::spatial::{axis_angle, Mat3, Motion, Placement, Vec3};
 use nalgebra::{Matrix6xX, Vector6};
 
 /// Placement of a joint's body in its parent body at joint coordinate `q`.
@@ -14,11 +14,51 @@ use nalgebra::{Matrix6xX, Vector6};
 pub(crate) fn joint_placement(joint: &Joint, q: f64) -> Placement {
     let motion = match joint.kind {
         JointKind::Revolute | JointKind::Continuous => {
+            if let Some(k) = unit_axis(&joint.axis) {
+                return revolute_about_unit_axis(&joint.placement, k, joint.axis[k], q);
+            }
             Placement { rotation: axis_angle(&joint.axis, q), translation: Default::default() }
         }
         JointKind::Prismatic => Placement { rotation: Mat3::identity(), translation: joint.axis * q },
     };
     joint.placement.compose(&motion)
+}
+
+/// The index k of the coordinate axis ±e_k that `axis` is exactly, or `None`.
+#[inline]
+fn unit_axis(axis: &Vec3) -> Option<usize> {
+    let (x, y, z) = (axis.x, axis.y, axis.z);
+    if y == 0.0 && z == 0.0 && x.abs() == 1.0 {
+        Some(0)
+    } else if x == 0.0 && z == 0.0 && y.abs() == 1.0 {
+        Some(1)
+    } else if x == 0.0 && y == 0.0 && z.abs() == 1.0 {
+        Some(2)
+    } else {
+        None
+    }
+}
+
+/// `placement` composed with the rotation by `q` about ±e_k (`sign` = ±1), most URDF joints: two
+/// columns of the fixed rotation mix, the third is scaled by the rotation's diagonal entry, the
+/// translation stays. Every entry is the one [`axis_angle`] and the general product give (their
+/// other terms are exact zeros), so this changes no result, only the work.
+#[inline]
+fn revolute_about_unit_axis(placement: &Placement, k: usize, sign: f64, q: f64) -> Placement {
+    let (s, c) = q.sin_cos();
+    let s = s * sign;
+    // axis_angle's entry along the axis, c + (1 − c)·1, as it computes it.
+    let d = c + (1.0 - c);
+    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    let r0 = &placement.rotation;
+    let mut r = *r0;
+    for i in 0..3 {
+        // The rotation about e_k takes e_a to c e_a + s e_b and e_b to −s e_a + c e_b.
+        r[(i, a)] = r0[(i, a)] * c + r0[(i, b)] * s;
+        r[(i, b)] = r0[(i, a)] * -s + r0[(i, b)] * c;
+        r[(i, k)] = r0[(i, k)] * d;
+    }
+    Placement { rotation: r, translation: placement.translation }
 }
 
 /// Body placements `data.li_m_i` and `data.o_m_i` at configuration `q`.
@@ -41,7 +81,8 @@ pub(crate) fn fk_unchecked(model: &Model, data: &mut Data, q: &[f64]) {
 }
 
 /// World placement of a frame, from the body placements of the last kinematics call
-/// (`forward_kinematics`, or any dynamics algorithm, at the same q).
+/// (`forward_kinematics`, or RNEA and the other dynamics algorithms except CRBA and ABA, at the
+/// same q).
 pub fn frame_placement(model: &Model, data: &Data, frame: FrameId) -> Result<Placement> {
     check_data(model, data)?;
     let f = model.frame(frame)?;

@@ -172,11 +172,23 @@ impl Placement {
         let r = &self.rotation;
         let p = &self.translation;
         let rh = r * i.first_moment;
-        let sp = skew(p);
-        let srh = skew(&rh);
-        // Parallel-axis theorem for the inertia about the new origin, written for (m, m·c, I_o).
-        let rot = r * i.rotational * r.transpose() - (sp * srh + srh * sp) - sp * sp * i.mass;
-        Inertia { mass: i.mass, first_moment: rh + p * i.mass, rotational: rot }
+        // Parallel-axis theorem for the inertia about the new origin, written for (m, m·c, I_o):
+        // R I_o Rᵀ − ([p]×[Rh]× + [Rh]×[p]×) − m [p]×², with [a]×[b]× = b aᵀ − (a·b) I.
+        let io: [[f64; 3]; 3] = std::array::from_fn(|a| std::array::from_fn(|b| i.rotational[(a, b)]));
+        let rot = rotate_symmetric(r, &io);
+        let diagonal = 2.0 * p.dot(&rh) + i.mass * p.dot(p);
+        let mut out = Mat3::zeros();
+        for a in 0..3 {
+            for b in a..3 {
+                let mut v = rot[a][b] - p[a] * rh[b] - rh[a] * p[b] - i.mass * p[a] * p[b];
+                if a == b {
+                    v += diagonal;
+                }
+                out[(a, b)] = v;
+                out[(b, a)] = v;
+            }
+        }
+        Inertia { mass: i.mass, first_moment: rh + p * i.mass, rotational: out }
     }
 
     /// The 6×6 matrix `X` with `X·m = self.inverse_act_motion(m)` (parent → child motion map).
@@ -187,6 +199,40 @@ impl Placement {
         x.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-(rt * skew(&self.translation))));
         x.fixed_view_mut::<3, 3>(3, 3).copy_from(&rt);
         x
+    }
+
+    /// `out += Xᵀ·A·X` for a symmetric 6×6 `A` given in the child frame ([`Self::act_symmetric6`]
+    /// added into the parent's articulated inertia): the same blocks, written out so that each
+    /// symmetric block is formed once (its upper triangle) and the skew products P·M take six
+    /// products a column, with no temporaries of 6×6. The inner loop of ABA.
+    #[inline]
+    pub fn add_act_symmetric6(&self, a: &Matrix6<f64>, out: &mut Matrix6<f64>) {
+        let r = &self.rotation;
+        let block = |i0: usize, j0: usize| -> [[f64; 3]; 3] {
+            std::array::from_fn(|i| std::array::from_fn(|j| a[(i0 + i, j0 + j)]))
+        };
+        let a1 = rotate_symmetric(r, &block(0, 0));
+        let b1 = rotate(r, &block(0, 3));
+        let c1 = rotate_symmetric(r, &block(3, 3));
+        let t = [self.translation.x, self.translation.y, self.translation.z];
+        let pa = skew_times(&t, &a1);
+        let pb = skew_times(&t, &b1);
+        // P·A'·P, symmetric: (P A')·P column by column, P's columns being t × e_j.
+        let pap = |i: usize, j: usize| match j {
+            0 => pa[i][1] * t[2] - pa[i][2] * t[1],
+            1 => pa[i][2] * t[0] - pa[i][0] * t[2],
+            _ => pa[i][0] * t[1] - pa[i][1] * t[0],
+        };
+        for i in 0..3 {
+            for j in 0..3 {
+                out[(i, j)] += a1[i][j];
+                // B' − A'P = B' + (P A')ᵀ.
+                let tr = b1[i][j] + pa[j][i];
+                out[(i, j + 3)] += tr;
+                out[(j + 3, i)] += tr;
+                out[(i + 3, j + 3)] += c1[i][j] + pb[i][j] + pb[j][i] - pap(i, j);
+            }
+        }
     }
 
     /// `Xᵀ·A·X` for a symmetric 6×6 `A` given in the child frame, with `X` the parent → child
@@ -216,6 +262,44 @@ impl Placement {
         out.fixed_view_mut::<3, 3>(3, 3).copy_from(&br);
         out
     }
+}
+
+/// R·M·Rᵀ of a 3×3 matrix.
+#[inline]
+fn rotate(r: &Mat3, m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let rm: [[f64; 3]; 3] = std::array::from_fn(|i| {
+        std::array::from_fn(|j| r[(i, 0)] * m[0][j] + r[(i, 1)] * m[1][j] + r[(i, 2)] * m[2][j])
+    });
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| rm[i][0] * r[(j, 0)] + rm[i][1] * r[(j, 1)] + rm[i][2] * r[(j, 2)])
+    })
+}
+
+/// R·M·Rᵀ of a symmetric 3×3 matrix: its upper triangle, mirrored.
+#[inline]
+fn rotate_symmetric(r: &Mat3, m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let rm: [[f64; 3]; 3] = std::array::from_fn(|i| {
+        std::array::from_fn(|j| r[(i, 0)] * m[0][j] + r[(i, 1)] * m[1][j] + r[(i, 2)] * m[2][j])
+    });
+    let mut out = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in i..3 {
+            let v = rm[i][0] * r[(j, 0)] + rm[i][1] * r[(j, 1)] + rm[i][2] * r[(j, 2)];
+            out[i][j] = v;
+            out[j][i] = v;
+        }
+    }
+    out
+}
+
+/// [t]×·M, six products a column.
+#[inline]
+fn skew_times(t: &[f64; 3], m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    [
+        std::array::from_fn(|j| t[1] * m[2][j] - t[2] * m[1][j]),
+        std::array::from_fn(|j| t[2] * m[0][j] - t[0] * m[2][j]),
+        std::array::from_fn(|j| t[0] * m[1][j] - t[1] * m[0][j]),
+    ]
 }
 
 /// A spatial motion vector (twist or spatial acceleration).
