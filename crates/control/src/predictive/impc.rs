@@ -680,16 +680,19 @@ struct Block {
     /// [`Block::unconstrained_is_optimal`] without it).
     x: DVector<f64>,
     hard_iterations: usize,
-    /// H⁻¹, the solver's primal tolerance, and for C·x by the prediction: N, T_s, ḡT_s per joint
-    /// of the block, whether there are rate rows, and C·x: the first iteration of a warm start
-    /// with no active constraint, done without the solver.
-    h_inv: DMatrix<f64>,
+    /// Each joint's N×N block of H⁻¹ (H couples no two joints), the solver's primal tolerance,
+    /// and for C·x by the prediction: N, T_s, ḡT_s per joint of the block, whether there are
+    /// rate rows, C·x, and one joint's f and x: the first iteration of a warm start with no
+    /// active constraint, done without the solver.
+    h_inv: Vec<DMatrix<f64>>,
     primal_tolerance: f64,
     horizon: usize,
     dt: f64,
     gdt: Vec<f64>,
     has_rate: bool,
     cx: Vec<f64>,
+    f_one: Vec<f64>,
+    x_one: Vec<f64>,
     h_soft: DMatrix<f64>,
     c_soft: DMatrix<f64>,
     a_eq_soft: DMatrix<f64>,
@@ -760,11 +763,11 @@ impl Block {
         let mut solver = Solver::new(&h, &a_eq, &c, cfg.qp).map_err(qp_error)?;
         // The prediction rows are triangular in U (no input acts on an earlier state).
         solver.use_row_spans();
-        // The solver accepted H as positive definite, so its Cholesky factor exists.
-        let h_inv = h
-            .clone()
-            .cholesky()
-            .map(|ch| ch.inverse())
+        // The solver accepted H as positive definite, so each joint's block has a Cholesky factor.
+        let h_inv = joints
+            .iter()
+            .map(|&j| maps[j].h.clone().cholesky().map(|ch| ch.inverse()))
+            .collect::<Option<Vec<_>>>()
             .ok_or_else(|| qp_error(tdectl_qp::InputError::NotPositiveDefinite { row: 0 }))?;
 
         // Soft problem: x = (U, s_pos (m), s_vel (m)); rows [C −S; C +S] (upper sides, then lower),
@@ -804,6 +807,8 @@ impl Block {
             gdt,
             has_rate: n_rate > 0,
             cx: vec![0.0; n_rows],
+            f_one: vec![0.0; nh],
+            x_one: vec![0.0; nh],
             h_soft,
             c_soft,
             a_eq_soft,
@@ -933,12 +938,20 @@ impl Block {
     /// not (or an input is not finite, or crossed: every comparison below fails on NaN), the
     /// solver takes over and reports it.
     fn unconstrained_is_optimal(&mut self) -> bool {
-        let (tol, x) = (self.primal_tolerance, self.x.as_mut_slice());
-        // x = −H⁻¹f column by column (contiguous).
-        x.fill(0.0);
-        for (col, &fj) in self.h_inv.as_slice().chunks_exact(x.len()).zip(self.f.as_slice()) {
-            for (xi, &hij) in x.iter_mut().zip(col) {
-                *xi -= hij * fj;
+        let (tol, m) = (self.primal_tolerance, self.joints.len());
+        // x = −H⁻¹f joint by joint (x[i·m + b] is joint b at step i); with several joints, each
+        // joint's f gathered and its x scattered back around the contiguous product.
+        if m == 1 {
+            neg_mul(&self.h_inv[0], self.f.as_slice(), self.x.as_mut_slice());
+        } else {
+            for (b, h_inv) in self.h_inv.iter().enumerate() {
+                for (fk, &v) in self.f_one.iter_mut().zip(self.f.as_slice()[b..].iter().step_by(m)) {
+                    *fk = v;
+                }
+                neg_mul(h_inv, &self.f_one, &mut self.x_one);
+                for (xi, &v) in self.x.as_mut_slice()[b..].iter_mut().step_by(m).zip(&self.x_one) {
+                    *xi = v;
+                }
             }
         }
         self.row_values();
@@ -1035,6 +1048,16 @@ fn checked_joint(reference: &ReferenceSample, n: usize) -> Option<&crate::JointT
     let t = reference.joint.as_ref()?;
     let ok = |x: &DVector<f64>| x.len() == n && x.as_slice().iter().all(|v| v.is_finite());
     (ok(&t.q) && ok(&t.v) && ok(&t.a)).then_some(t)
+}
+
+/// x = −A·f for a square column-major A, column by column (contiguous).
+fn neg_mul(a: &DMatrix<f64>, f: &[f64], x: &mut [f64]) {
+    x.fill(0.0);
+    for (col, &fk) in a.as_slice().chunks_exact(x.len()).zip(f) {
+        for (xi, &aik) in x.iter_mut().zip(col) {
+            *xi -= aik * fk;
+        }
+    }
 }
 
 /// |t| if finite, else 0 (the solver's bound magnitude for its relative tolerance).
