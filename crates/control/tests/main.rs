@@ -7,6 +7,7 @@
 #[global_allocator]
 static ALLOC: tdectl_testkit::CountingAllocator = tdectl_testkit::CountingAllocator;
 
+mod himpc_reduced;
 mod impc_law;
 mod rate_budget;
 mod riccati;

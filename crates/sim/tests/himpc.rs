@@ -180,6 +180,8 @@ fn a_step_allocates_nothing_on_iiwa14_with_three_levels() {
             }
         });
         assert_eq!(n, 0, "joint damping {joint_damping:?}");
+        // Levels 2 and 3 in the null-space form of (4.33g), level 1 in the full one.
+        assert!(!c.level_in_null_space(0) && c.level_in_null_space(1) && c.level_in_null_space(2));
     }
 }
 

@@ -90,6 +90,23 @@
 //! step; a level whose QP is infeasible through them is softened like the joint limits (one slack
 //! per bounded coordinate).
 //!
+//! # The null-space form (same solutions, less work)
+//!
+//! The equalities (4.33g) of level i ≥ 2 are I_N ⊗ G_above (G_above = the rows of every higher
+//! level) and U*_{i−1} satisfies them, so with Z_p an orthonormal basis of null(G_above)
+//! (n × (n − m_above), a one-sided Jacobi SVD of G_above each step) U = U*_{i−1} + (I_N ⊗ Z_p)V
+//! removes them: (n − m_above)·N variables instead of n·N and no equalities; H_r = Zᵀ H Z and
+//! f_r = Zᵀ(H U* + f) are formed directly by the Kronecker products below, C's rows become C Z with
+//! their bounds shifted by C U*, and the torque bounds (4.31f) become rows on V. H is positive
+//! definite on the null space (Lemma 10), so the minimiser is the full problem's. Where G_above
+//! loses rank (σ_min/σ_max < 1e-7, a singular configuration) or n − m_above ≤ 0, the level is
+//! solved in the full form for that step (diagnostic `qp_full_levels`,
+//! [`Himpc::full_form_levels`]); a level whose null-space QP is infeasible is softened in the full
+//! form exactly as before. [`HimpcConfig::null_space`] = false solves every level in the full form.
+//! Both forms price the task rows as (Σ_j w w) ⊗ Gᵀ diag(q) G per group of rows with equal gains
+//! (Remark 22: J, hence w, is held over the horizon). Snapshots ([`Controller::visit_qps`]) show
+//! every level in the full form, with the null-space solution as its x.
+//!
 //! # Budget per step (not in the dissertation)
 //!
 //! [`HimpcConfig::budget`] bounds the QP iterations of a step over all levels (deterministic) and,
@@ -114,6 +131,13 @@ use crate::task::{BoundState, TaskState, Tasks};
 use nalgebra::{DMatrix, DVector};
 use std::ops::Range;
 use tdectl_qp::{Settings as QpSettings, Solver, Status};
+
+mod basis;
+mod cost;
+mod reduced;
+
+use cost::{add_input_gradient, add_input_weight_reversed, RowCost};
+use reduced::Reduced;
 
 /// The joint damping term of every level's cost (ours): ρ Σ_j ‖q̈_{j+1} + K_V q̇_{j+1}‖² over the
 /// horizon, on the predicted joint motion (4.16)–(4.18).
@@ -176,6 +200,10 @@ pub struct HimpcConfig {
     /// Not in the dissertation (ours, docs/beyond.md): the joint-limit bounds tightened by the
     /// measured TDE error ([`crate::predictive::margin`]); `None` (the default) for none.
     pub tde_margin: Option<TdeMarginConfig>,
+    /// Levels below the first solved in the null-space form of their priority equalities
+    /// (module docs, "The null-space form"; the same solutions as the full form); `true` by
+    /// default, `false` solves every level with (4.33g) as equality rows.
+    pub null_space: bool,
 }
 
 impl HimpcConfig {
@@ -207,6 +235,7 @@ impl HimpcConfig {
             torque_rate: None,
             budget: Budget::default(),
             tde_margin: None,
+            null_space: true,
         }
     }
 
@@ -251,8 +280,18 @@ struct Level {
     soft_status: Option<Status>,
     /// c_j per row, [j·m + r].
     c: Vec<f64>,
+    /// The rows' groups of equal K_P, K_V, and G of the rows (m × n).
+    groups: Vec<Range<usize>>,
+    gz: DMatrix<f64>,
+    /// n × n scratch and the input-weight gradient (N·n) of the full form.
+    scratch: DMatrix<f64>,
+    grad: Vec<f64>,
     /// The joint damping rows priced in this level (ours).
     damping: Option<RowsCost>,
+    /// The null-space form (levels below the first with fewer rows above than joints).
+    reduced: Option<Reduced>,
+    /// This step's QP is the null-space one.
+    reduced_step: bool,
     solution: DVector<f64>,
     mode: QpMode,
     iterations: usize,
@@ -271,6 +310,8 @@ struct RowsCost {
     ww: Vec<f64>,
     q_w: f64,
     c: Vec<f64>,
+    groups: Vec<Range<usize>>,
+    gz: DMatrix<f64>,
 }
 
 /// The HIMPC (or HIQP) controller.
@@ -343,6 +384,10 @@ pub struct Himpc {
     /// The TDE-error margin of the joint limits (ours), and q̈₀ of the step.
     margin: Option<TdeMargin>,
     qdd0: Vec<f64>,
+    /// Levels of the last step solved in the full form because the rows above them lost rank,
+    /// and their sum since reset.
+    full_form_step: usize,
+    full_form_levels: usize,
 }
 
 fn qp_error(e: tdectl_qp::InputError) -> ControlError {
@@ -566,6 +611,15 @@ impl Level {
         ub_soft.rows_mut(0, nx).copy_from(ub);
         let name =
             if l < r { format!("{}_level{}", cfg.name, l + 1) } else { format!("{}_null_damping", cfg.name) };
+        let groups = cost::groups(range.clone(), &rows.kp, &rows.kv);
+        let reduced = if cfg.null_space && l > 0 && above < n {
+            let mut h_r = DMatrix::zeros((n - above) * nh, (n - above) * nh);
+            add_input_weight_reversed(&mut h_r, rows.r_weights[l], n - above, nh);
+            let dense_from = n_rows - cfg.tasks.bound_rows() * nh;
+            Some(Reduced::new(n, nh, above, m, c, dense_from, &h_r, cfg.qp).map_err(qp_error)?)
+        } else {
+            None
+        };
         Ok(Level {
             rows: range,
             q_w: rows.q_weights[l],
@@ -593,11 +647,18 @@ impl Level {
             soft_solver,
             soft_status: None,
             c: vec![0.0; nh * m],
+            groups,
+            gz: DMatrix::zeros(m, n),
+            scratch: DMatrix::zeros(n, n),
+            grad: vec![0.0; nx],
             damping: rows.damping.clone().filter(|&(_, _, first)| l >= first).map(|(range, q_w, _)| {
                 let w = prediction_weights(range.clone(), &rows.kp, &rows.kv, nh, dt);
                 let ww = weight_products(&w, range.len(), nh);
-                RowsCost { c: vec![0.0; nh * range.len()], rows: range, w, ww, q_w }
+                let (groups, gz) = (cost::groups(range.clone(), &rows.kp, &rows.kv), DMatrix::zeros(n, n));
+                RowsCost { c: vec![0.0; nh * range.len()], rows: range, w, ww, q_w, groups, gz }
             }),
+            reduced,
+            reduced_step: false,
             solution: DVector::zeros(nx),
             mode: QpMode::Hard,
             iterations: 0,
@@ -698,6 +759,8 @@ impl Himpc {
             budget_level: 0,
             margin: cfg.tde_margin.map(|m| TdeMargin::new(m, n)).transpose()?,
             qdd0: vec![0.0; n],
+            full_form_step: 0,
+            full_form_levels: 0,
         })
     }
 
@@ -753,6 +816,22 @@ impl Himpc {
         self.fallback_steps
     }
 
+    /// Levels (summed over the steps since reset) that have a null-space form but were solved in
+    /// the full form because the rows above them lost rank (module docs, "The null-space form").
+    pub fn full_form_levels(&self) -> usize {
+        self.full_form_levels
+    }
+
+    /// Whether the level `l` (0-based) was solved in the null-space form in the last step.
+    pub fn level_in_null_space(&self, l: usize) -> bool {
+        self.levels[l].reduced_step
+    }
+
+    /// Some level has a null-space form.
+    fn has_null_space(&self) -> bool {
+        self.levels.iter().any(|l| l.reduced.is_some())
+    }
+
     /// Targets of steps k+1 … k+N from the preview (constant-acceleration extrapolation past its
     /// end), in the error chart.
     fn load_targets(&mut self, reference: &ReferenceSample) -> ControlResult<()> {
@@ -792,14 +871,9 @@ impl Himpc {
         Ok(())
     }
 
-    /// H, f, A_eq, b_eq of level `l` (the levels above solved).
-    fn form_level(&mut self, l: usize, tau0: &DVector<f64>) -> ControlResult<()> {
-        let (n, nh, dt) = (self.n, self.horizon, self.dt);
-        let rows_total = self.kp.len();
-        let (kp, kv) = (&self.kp, &self.kv);
-        let (upper, lower) = self.levels.split_at_mut(l);
-        let lv = &mut lower[0];
-        let p = Prediction {
+    /// The predictions of this step that the levels' costs are formed from.
+    fn prediction(&self) -> Prediction<'_> {
+        Prediction {
             g: &self.g,
             x0: &self.x0,
             xd0: &self.xd0,
@@ -807,29 +881,79 @@ impl Himpc {
             ref_x: &self.ref_x,
             ref_v: &self.ref_v,
             ref_a: &self.ref_a,
-            kp,
-            kv,
-            weight: &self.weight,
-            rows_total,
-            n,
-            nh,
-            dt,
-        };
-        // H = 2Q Σ Gᵀ diag(ww) G + 2R DᵀD ⊗ I; f = 2Q Gᵀ Σ_j w(j, s) c_j − 2R τ₀ at s = 0; with
-        // joint damping (ours) its rows' terms too.
+            kp: &self.kp,
+            kv: &self.kv,
+            rows_total: self.kp.len(),
+            n: self.n,
+            nh: self.horizon,
+            dt: self.dt,
+        }
+    }
+
+    /// Level `l`'s problem (the levels above solved) and its QP: the null-space form when it has
+    /// one and the rows above have full rank, else the full form with (4.33g) as rows.
+    fn form_level(&mut self, l: usize, tau0: &DVector<f64>) -> ControlResult<()> {
+        self.form_full(l, tau0);
+        self.level_bounds(l);
+        let reduced = self.form_reduced(l, tau0)?;
+        let lv = &mut self.levels[l];
+        lv.reduced_step = reduced;
+        if !reduced {
+            self.full_form_step += lv.reduced.is_some() as usize;
+            // Without inequality tasks C is constant and level 1 has no equalities: H alone.
+            if lv.a_eq.nrows() == 0 && self.gb.nrows() == 0 {
+                lv.solver.update_hessian(&lv.h).map_err(qp_error)?;
+            } else {
+                lv.solver.update(&lv.h, &lv.a_eq, &self.c).map_err(qp_error)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// H, f, A_eq, b_eq of level `l` in the full form (what the snapshots and the softened QP
+    /// use): H = 2Q Σ_groups (Σ_j w w) ⊗ Gᵀ diag(q) G + 2R DᵀD ⊗ I (Remark 22); f = 2Q Gᵀ Σ_j w c_j
+    /// − 2R τ₀ at s = 0; with joint damping (ours) its rows' terms too.
+    fn form_full(&mut self, l: usize, tau0: &DVector<f64>) {
+        let (n, nh) = (self.n, self.horizon);
+        let mut levels = std::mem::take(&mut self.levels);
+        let (upper, lower) = levels.split_at_mut(l);
+        let lv = &mut lower[0];
+        let p = self.prediction();
         lv.h.fill(0.0);
         lv.f.fill(0.0);
-        p.add_cost(&mut lv.h, &mut lv.f, lv.rows.clone(), &lv.w, &lv.ww, lv.q_w, &mut lv.c, tau0);
+        p.errors(lv.rows.clone(), &mut lv.c, tau0);
+        copy_rows(&self.g, lv.rows.clone(), &mut lv.gz);
+        let own = RowCost {
+            gz: &lv.gz,
+            w: &lv.w,
+            ww: &lv.ww,
+            e: &lv.c,
+            weight: &self.weight[lv.rows.clone()],
+            groups: &lv.groups,
+            q_w: lv.q_w,
+            reversed: false,
+        };
+        own.add(&mut lv.h, &mut lv.f, &mut lv.scratch, nh);
         if let Some(d) = lv.damping.as_mut() {
-            p.add_cost(&mut lv.h, &mut lv.f, d.rows.clone(), &d.w, &d.ww, d.q_w, &mut d.c, tau0);
+            p.errors(d.rows.clone(), &mut d.c, tau0);
+            copy_rows(&self.g, d.rows.clone(), &mut d.gz);
+            let cost = RowCost {
+                gz: &d.gz,
+                w: &d.w,
+                ww: &d.ww,
+                e: &d.c,
+                weight: &self.weight[d.rows.clone()],
+                groups: &d.groups,
+                q_w: d.q_w,
+                reversed: false,
+            };
+            cost.add(&mut lv.h, &mut lv.f, &mut lv.scratch, nh);
         }
         add_input_weight(&mut lv.h, lv.r_w, n, nh);
-        for a in 0..n {
-            lv.f[a] -= 2.0 * lv.r_w * tau0[a];
-        }
+        add_input_gradient(&mut lv.f, None, None, tau0, lv.r_w, nh, &mut lv.grad);
         // (4.33g) in U: G_p U_j = G_p U*_{l−1, j} for the rows of every higher level.
         if let Some(prev) = upper.last() {
-            let above = upper.first().map_or(0, |f| f.rows.start)..lv.rows.start;
+            let above = upper[0].rows.start..lv.rows.start;
             let ma = above.len();
             for j in 0..nh {
                 for (k, row) in above.clone().enumerate() {
@@ -844,11 +968,18 @@ impl Himpc {
                 }
             }
         }
-        // The general rows' bounds: the inequality tasks of this level and the ones above.
+        self.levels = levels;
+    }
+
+    /// The general rows' bounds of level `l`: the inequality tasks of this level and the ones
+    /// above; and the softened rows.
+    fn level_bounds(&mut self, l: usize) {
+        let (n, nh) = (self.n, self.horizon);
+        let lv = &mut self.levels[l];
         lv.l.copy_from(&self.l);
         lv.u.copy_from(&self.u);
         let mb = self.gb.nrows();
-        for row in 0..mb * self.horizon {
+        for row in 0..mb * nh {
             if self.tasks.bound_level(row % mb) <= l + 1 {
                 lv.l[self.bound_start + row] = self.bl[row];
                 lv.u[self.bound_start + row] = self.bu[row];
@@ -859,8 +990,54 @@ impl Himpc {
             lv.c_soft.view_mut((0, 0), (n_rows, n * nh)).copy_from(&self.c);
             lv.c_soft.view_mut((n_rows, 0), (n_rows, n * nh)).copy_from(&self.c);
         }
-        lv.solver.update(&lv.h, &lv.a_eq, &self.c).map_err(qp_error)?;
-        Ok(())
+    }
+
+    /// Level `l`'s null-space QP (module docs) about U* = U*_{l−1}; false (nothing formed) when
+    /// the level has none or the rows above are rank-deficient.
+    fn form_reduced(&mut self, l: usize, tau0: &DVector<f64>) -> ControlResult<bool> {
+        let nh = self.horizon;
+        let (upper, lower) = self.levels.split_at_mut(l);
+        let lv = &mut lower[0];
+        let Some(rd) = lv.reduced.as_mut() else { return Ok(false) };
+        if !rd.basis.update(&self.g, upper[0].rows.start..lv.rows.start) {
+            return Ok(false);
+        }
+        let u_star = &upper[l - 1].solution;
+        rd.h.fill(0.0);
+        rd.f.fill(0.0);
+        project_rows(&self.g, lv.rows.clone(), &rd.basis.z, &mut rd.gz);
+        errors_at(&self.g, lv.rows.clone(), &lv.w, nh, u_star, &lv.c, &mut rd.e, &mut rd.gu);
+        let own = RowCost {
+            gz: &rd.gz,
+            w: &lv.w,
+            ww: &lv.ww,
+            e: &rd.e,
+            weight: &self.weight[lv.rows.clone()],
+            groups: &lv.groups,
+            q_w: lv.q_w,
+            reversed: true,
+        };
+        own.add(&mut rd.h, &mut rd.f, &mut rd.scratch, nh);
+        if let Some(d) = lv.damping.as_ref() {
+            project_rows(&self.g, d.rows.clone(), &rd.basis.z, &mut rd.gz_damping);
+            errors_at(&self.g, d.rows.clone(), &d.w, nh, u_star, &d.c, &mut rd.e_damping, &mut rd.gu);
+            let cost = RowCost {
+                gz: &rd.gz_damping,
+                w: &d.w,
+                ww: &d.ww,
+                e: &rd.e_damping,
+                weight: &self.weight[d.rows.clone()],
+                groups: &d.groups,
+                q_w: d.q_w,
+                reversed: true,
+            };
+            cost.add(&mut rd.h, &mut rd.f, &mut rd.scratch, nh);
+        }
+        add_input_weight_reversed(&mut rd.h, lv.r_w, rd.basis.z.ncols(), nh);
+        add_input_gradient(&mut rd.f, Some(&rd.basis.z), Some(u_star), tau0, lv.r_w, nh, &mut rd.grad);
+        rd.load_rows(&self.c, &lv.l, &lv.u, &self.lb, &self.ub, u_star);
+        rd.solver.update(&rd.h, &rd.a_eq, &rd.c).map_err(qp_error)?;
+        Ok(true)
     }
 
     /// The inequality tasks' rows of C and their bounds this step: the look-ahead
@@ -910,66 +1087,150 @@ impl Himpc {
     /// Level `l`'s hard QP, and its softened one if that is infeasible, with what is left of
     /// `budget`; sets its `mode` (and `budget_stop` when the budget ran out first).
     fn solve_level(&mut self, l: usize, budget: &mut StepBudget) -> ControlResult<()> {
-        let nx = self.n * self.horizon;
+        let status = self.solve_hard(l, budget);
         let lv = &mut self.levels[l];
-        lv.attempted = true;
-        budget.limit(&mut lv.solver);
-        let status = lv.solver.solve_with_bounds(&lv.f, &lv.b_eq, &lv.l, &lv.u, &self.lb, &self.ub);
         lv.status = status;
         lv.soft_status = None;
-        lv.iterations = lv.solver.iterations();
         lv.budget_stop = budget.spend(lv.iterations, status);
         if status == Status::Infeasible && budget.exhausted() {
-            lv.solver.reset();
+            lv.reset_hard();
             lv.budget_stop = true;
             lv.mode = QpMode::Fallback;
             return Ok(());
         }
-        lv.mode = match status {
+        let mode = match status {
             Status::Solved => {
-                lv.solution.copy_from(lv.solver.x());
+                lv.take_solution();
                 QpMode::Hard
             }
             Status::Infeasible => {
-                lv.solver.reset();
-                let ns = lv.f_soft.len() - nx;
-                lv.h_soft.view_mut((0, 0), (nx, nx)).copy_from(&lv.h);
-                lv.a_eq_soft.view_mut((0, 0), (lv.a_eq.nrows(), nx)).copy_from(&lv.a_eq);
-                lv.soft_solver.update(&lv.h_soft, &lv.a_eq_soft, &lv.c_soft).map_err(qp_error)?;
-                lv.f_soft.rows_mut(0, nx).copy_from(&lv.f);
-                lv.f_soft.rows_mut(nx, ns).fill(self.soft_penalty);
-                let rows = lv.l.len();
-                lv.u_soft.rows_mut(0, rows).copy_from(&lv.u);
-                lv.l_soft.rows_mut(rows, rows).copy_from(&lv.l);
-                lv.lb_soft.rows_mut(0, nx).copy_from(&self.lb);
-                lv.ub_soft.rows_mut(0, nx).copy_from(&self.ub);
-                budget.limit(&mut lv.soft_solver);
-                let s = lv.soft_solver.solve_with_bounds(
-                    &lv.f_soft,
-                    &lv.b_eq,
-                    &lv.l_soft,
-                    &lv.u_soft,
-                    &lv.lb_soft,
-                    &lv.ub_soft,
-                );
-                lv.soft_status = Some(s);
-                let it = lv.soft_solver.iterations();
-                lv.iterations += it;
-                lv.budget_stop = budget.spend(it, s);
-                if s == Status::Solved {
-                    lv.solution.copy_from(&lv.soft_solver.x().rows(0, nx));
-                    QpMode::Softened
-                } else {
-                    lv.soft_solver.reset();
-                    QpMode::Fallback
-                }
+                lv.reset_hard();
+                self.solve_soft(l, budget)?
             }
             Status::IterationLimit | Status::TimeLimit | Status::InvalidInput(_) => {
-                lv.solver.reset();
+                lv.reset_hard();
                 QpMode::Fallback
             }
         };
+        self.levels[l].mode = mode;
         Ok(())
+    }
+
+    /// Level `l`'s hard QP in the form chosen for this step; its status (`iterations` set).
+    fn solve_hard(&mut self, l: usize, budget: &StepBudget) -> Status {
+        let (upper, lower) = self.levels.split_at_mut(l);
+        let lv = &mut lower[0];
+        lv.attempted = true;
+        if let Some(rd) = lv.reduced.as_mut().filter(|_| lv.reduced_step) {
+            budget.limit(&mut rd.solver);
+            let status = rd.solver.solve(&rd.f, &rd.b_eq, &rd.l, &rd.u);
+            rd.status = status;
+            rd.expand(&upper[l - 1].solution);
+            lv.iterations = rd.solver.iterations();
+            return status;
+        }
+        budget.limit(&mut lv.solver);
+        let status = lv.solver.solve_with_bounds(&lv.f, &lv.b_eq, &lv.l, &lv.u, &self.lb, &self.ub);
+        lv.iterations = lv.solver.iterations();
+        status
+    }
+
+    /// Level `l`'s softened QP (the full form, its hard one infeasible).
+    fn solve_soft(&mut self, l: usize, budget: &mut StepBudget) -> ControlResult<QpMode> {
+        let nx = self.n * self.horizon;
+        let lv = &mut self.levels[l];
+        let ns = lv.f_soft.len() - nx;
+        lv.h_soft.view_mut((0, 0), (nx, nx)).copy_from(&lv.h);
+        lv.a_eq_soft.view_mut((0, 0), (lv.a_eq.nrows(), nx)).copy_from(&lv.a_eq);
+        lv.soft_solver.update(&lv.h_soft, &lv.a_eq_soft, &lv.c_soft).map_err(qp_error)?;
+        lv.f_soft.rows_mut(0, nx).copy_from(&lv.f);
+        lv.f_soft.rows_mut(nx, ns).fill(self.soft_penalty);
+        let rows = lv.l.len();
+        lv.u_soft.rows_mut(0, rows).copy_from(&lv.u);
+        lv.l_soft.rows_mut(rows, rows).copy_from(&lv.l);
+        lv.lb_soft.rows_mut(0, nx).copy_from(&self.lb);
+        lv.ub_soft.rows_mut(0, nx).copy_from(&self.ub);
+        budget.limit(&mut lv.soft_solver);
+        let s = lv.soft_solver.solve_with_bounds(
+            &lv.f_soft,
+            &lv.b_eq,
+            &lv.l_soft,
+            &lv.u_soft,
+            &lv.lb_soft,
+            &lv.ub_soft,
+        );
+        lv.soft_status = Some(s);
+        let it = lv.soft_solver.iterations();
+        lv.iterations += it;
+        lv.budget_stop = budget.spend(it, s);
+        if s == Status::Solved {
+            lv.solution.copy_from(&lv.soft_solver.x().rows(0, nx));
+            Ok(QpMode::Softened)
+        } else {
+            lv.soft_solver.reset();
+            Ok(QpMode::Fallback)
+        }
+    }
+}
+
+impl Level {
+    /// The hard QP's solution (either form) into `solution`.
+    fn take_solution(&mut self) {
+        match self.reduced.as_ref().filter(|_| self.reduced_step) {
+            Some(rd) => self.solution.copy_from(&rd.x_full),
+            None => self.solution.copy_from(self.solver.x()),
+        }
+    }
+
+    /// Forget the warm start of the hard QP solved in this step.
+    fn reset_hard(&mut self) {
+        match self.reduced.as_mut().filter(|_| self.reduced_step) {
+            Some(rd) => rd.solver.reset(),
+            None => self.solver.reset(),
+        }
+    }
+}
+
+/// G's rows `rows` into `out` (m × n).
+fn copy_rows(g: &DMatrix<f64>, rows: Range<usize>, out: &mut DMatrix<f64>) {
+    for (k, row) in rows.enumerate() {
+        for a in 0..g.ncols() {
+            out[(k, a)] = g[(row, a)];
+        }
+    }
+}
+
+/// g_r Z for the rows `rows` of G into `out` (m × p).
+fn project_rows(g: &DMatrix<f64>, rows: Range<usize>, z: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    for (k, row) in rows.enumerate() {
+        for i in 0..z.ncols() {
+            out[(k, i)] = (0..z.nrows()).map(|a| g[(row, a)] * z[(a, i)]).sum();
+        }
+    }
+}
+
+/// e_{j+1} at U* of the rows `rows`: c_j (U = 0) + Σ_{s≤j} w(j, s) g_r U*_s, [j·m + k]
+/// (`gu`: N scratch).
+#[allow(clippy::too_many_arguments)]
+fn errors_at(
+    g: &DMatrix<f64>,
+    rows: Range<usize>,
+    w: &[f64],
+    nh: usize,
+    u_star: &DVector<f64>,
+    c: &[f64],
+    e: &mut [f64],
+    gu: &mut [f64],
+) {
+    let (m, n) = (rows.len(), g.ncols());
+    for (k, row) in rows.enumerate() {
+        for (s, v) in gu.iter_mut().enumerate() {
+            *v = (0..n).map(|a| g[(row, a)] * u_star[s * n + a]).sum();
+        }
+        for j in 0..nh {
+            let shift: f64 = (0..=j).map(|s| w[(j * nh + s) * m + k] * gu[s]).sum();
+            e[j * m + k] = c[j * m + k] + shift;
+        }
     }
 }
 
@@ -1030,7 +1291,6 @@ struct Prediction<'a> {
     ref_a: &'a [f64],
     kp: &'a [f64],
     kv: &'a [f64],
-    weight: &'a [f64],
     rows_total: usize,
     n: usize,
     nh: usize,
@@ -1038,23 +1298,11 @@ struct Prediction<'a> {
 }
 
 impl Prediction<'_> {
-    /// Add Q Σ_j ‖e_{j+1}‖² of `rows` (prediction weights `w`, `ww`, weight `q_w`) to H and f,
-    /// its c_j (e with U = 0) into `c`.
-    #[allow(clippy::too_many_arguments)]
-    fn add_cost(
-        &self,
-        h: &mut DMatrix<f64>,
-        f: &mut DVector<f64>,
-        rows: Range<usize>,
-        w: &[f64],
-        ww: &[f64],
-        q_w: f64,
-        c: &mut [f64],
-        tau0: &DVector<f64>,
-    ) {
+    /// c_j of `rows` (e_{j+1} with U = 0), [j·m + k].
+    fn errors(&self, rows: Range<usize>, c: &mut [f64], tau0: &DVector<f64>) {
         let (n, nh, dt) = (self.n, self.nh, self.dt);
         let m = rows.len();
-        for (k, row) in rows.clone().enumerate() {
+        for (k, row) in rows.enumerate() {
             // α = ẍ₀ − Gτ₀.
             let alpha = self.xdd0[row] - (0..n).map(|a| self.g[(row, a)] * tau0[a]).sum::<f64>();
             for j in 0..nh {
@@ -1066,40 +1314,6 @@ impl Prediction<'_> {
                     self.x0[row] + dt * t * self.xd0[row] + dt * dt * alpha * (j * (j + 1)) as f64 / 2.0
                         - self.ref_x[b];
                 c[j * m + k] = acc + self.kv[row] * vel + self.kp[row] * pos;
-            }
-        }
-        for s in 0..nh {
-            for s2 in s..nh {
-                for a in 0..n {
-                    // A diagonal block's upper triangle, mirrored: H stays exactly symmetric.
-                    for b in if s == s2 { a..n } else { 0..n } {
-                        // In a diagonal block the larger joint index first (the order its lower
-                        // entry is formed in).
-                        let (x, y) = if s == s2 { (b, a) } else { (a, b) };
-                        let mut v = 0.0;
-                        for (k, row) in rows.clone().enumerate() {
-                            v += self.g[(row, x)]
-                                * ww[(s * nh + s2) * m + k]
-                                * self.g[(row, y)]
-                                * self.weight[row];
-                        }
-                        let v = 2.0 * q_w * v;
-                        h[(s * n + a, s2 * n + b)] += v;
-                        if s != s2 || a != b {
-                            h[(s2 * n + b, s * n + a)] += v;
-                        }
-                    }
-                }
-            }
-        }
-        for s in 0..nh {
-            for a in 0..n {
-                let mut v = 0.0;
-                for (k, row) in rows.clone().enumerate() {
-                    let sum: f64 = (s..nh).map(|j| w[(j * nh + s) * m + k] * c[j * m + k]).sum();
-                    v += self.g[(row, a)] * sum * self.weight[row];
-                }
-                f[s * n + a] += 2.0 * q_w * v;
             }
         }
     }
@@ -1121,6 +1335,10 @@ impl Controller for Himpc {
         for l in self.levels.iter_mut() {
             l.solver.reset();
             l.soft_solver.reset();
+            if let Some(rd) = l.reduced.as_mut() {
+                rd.reset();
+            }
+            l.reduced_step = false;
             l.status = Status::Solved;
             l.soft_status = None;
             l.mode = QpMode::Hard;
@@ -1141,6 +1359,8 @@ impl Controller for Himpc {
         self.preview_missing = 0;
         self.softened_steps = 0;
         self.fallback_steps = 0;
+        self.full_form_step = 0;
+        self.full_form_levels = 0;
     }
 
     fn preview(&self) -> usize {
@@ -1216,6 +1436,7 @@ impl Controller for Himpc {
             lv.budget_stop = false;
             lv.iterations = 0;
         }
+        self.full_form_step = 0;
         let mut budget = StepBudget::start(&self.budget, self.per_qp);
         let mut softened = false;
         // The first level that did not finish, and the last one that did.
@@ -1249,6 +1470,7 @@ impl Controller for Himpc {
         self.budget_level = if over_budget { stopped.map_or(0, |l| l + 1) } else { 0 };
         self.softened_steps += softened as usize;
         self.fallback_steps += fallback as usize;
+        self.full_form_levels += self.full_form_step;
         self.budget_fallback_steps += over_budget as usize;
         // The last level that finished gives the command: all of them when none failed, the one
         // above a level the budget stopped; when level 1 did not finish, or a level failed
@@ -1291,6 +1513,9 @@ impl Controller for Himpc {
         if self.budget.is_set() {
             v.extend(["budget_fallback".to_string(), "budget_level".to_string()]);
         }
+        if self.has_null_space() {
+            v.push("qp_full_levels".into());
+        }
         v
     }
 
@@ -1298,7 +1523,9 @@ impl Controller for Himpc {
     /// with a torque-rate limit `rate_clamped` (1 when the final clamp moved the command by more
     /// than 1e-9 N·m); with a budget `budget_fallback` (1 when the budget stopped a level) and
     /// `budget_level`, the level it stopped (1-based; the command is then level
-    /// `budget_level − 1`'s solution, or the last plan shifted by one step for level 1; 0: none).
+    /// `budget_level − 1`'s solution, or the last plan shifted by one step for level 1; 0: none);
+    /// with the null-space form `qp_full_levels` (the levels solved in the full form because the
+    /// rows above them lost rank).
     fn diagnostics(&self, out: &mut [f64]) {
         out[0] = self.mode() as u8 as f64;
         out[1] = self.levels.iter().map(|l| l.iterations).sum::<usize>() as f64;
@@ -1311,12 +1538,21 @@ impl Controller for Himpc {
         if self.budget.is_set() {
             out[k] = f64::from(u8::from(self.budget_level > 0));
             out[k + 1] = self.budget_level as f64;
+            k += 2;
+        }
+        if self.has_null_space() {
+            out[k] = self.full_form_step as f64;
         }
     }
 
     /// The QPs started in the last step (levels dropped after a failed one are not visited).
     fn visit_qps(&self, visit: &mut dyn FnMut(&QpSnapshot<'_>)) {
         for lv in self.levels.iter().filter(|l| l.attempted) {
+            // Always the full form: a null-space level's solution and work are shown with it.
+            let (x, iterations) = match lv.reduced.as_ref().filter(|_| lv.reduced_step) {
+                Some(rd) => (&rd.x_full, rd.solver.iterations()),
+                None => (lv.solver.x(), lv.solver.iterations()),
+            };
             visit(&QpSnapshot {
                 name: &lv.name,
                 constant_matrices: false,
@@ -1329,9 +1565,9 @@ impl Controller for Himpc {
                 u: &lv.u,
                 lb: &self.lb,
                 ub: &self.ub,
-                x: lv.solver.x(),
+                x,
                 status: lv.status,
-                iterations: lv.solver.iterations(),
+                iterations,
             });
             if let Some(status) = lv.soft_status {
                 visit(&QpSnapshot {
