@@ -129,6 +129,7 @@ use crate::interface::{Controller, Measurement, QpSnapshot, ReferenceSample};
 use crate::predictive::margin::{TdeMargin, TdeMarginConfig};
 use crate::task::{BoundState, TaskState, Tasks};
 use nalgebra::{DMatrix, DVector};
+use std::cell::{Cell, RefCell};
 use std::ops::Range;
 use tdectl_qp::{Settings as QpSettings, Solver, Status};
 
@@ -259,10 +260,10 @@ struct Level {
     w: Vec<f64>,
     /// Σ_j w(j, s) w(j, s') per row: [(s·N + s')·m + r].
     ww: Vec<f64>,
-    h: DMatrix<f64>,
-    f: DVector<f64>,
-    a_eq: DMatrix<f64>,
-    b_eq: DVector<f64>,
+    /// The full form (H, f, A_eq, b_eq): formed each step for a level solved in it, and only on
+    /// demand (the softened QP, a snapshot) for one solved in the null-space form.
+    full: RefCell<FullForm>,
+    full_formed: Cell<bool>,
     solver: Solver,
     status: Status,
     h_soft: DMatrix<f64>,
@@ -280,12 +281,8 @@ struct Level {
     soft_status: Option<Status>,
     /// c_j per row, [j·m + r].
     c: Vec<f64>,
-    /// The rows' groups of equal K_P, K_V, and G of the rows (m × n).
+    /// The rows' groups of equal K_P, K_V.
     groups: Vec<Range<usize>>,
-    gz: DMatrix<f64>,
-    /// n × n scratch and the input-weight gradient (N·n) of the full form.
-    scratch: DMatrix<f64>,
-    grad: Vec<f64>,
     /// The joint damping rows priced in this level (ours).
     damping: Option<RowsCost>,
     /// The null-space form (levels below the first with fewer rows above than joints).
@@ -311,7 +308,21 @@ struct RowsCost {
     q_w: f64,
     c: Vec<f64>,
     groups: Vec<Range<usize>>,
+}
+
+/// A level's QP in the full form, with its scratch.
+#[derive(Clone, Debug)]
+struct FullForm {
+    h: DMatrix<f64>,
+    f: DVector<f64>,
+    a_eq: DMatrix<f64>,
+    b_eq: DVector<f64>,
+    /// G of the level's rows (m × n) and of its joint damping rows (n × n); n × n scratch; the
+    /// input-weight gradient (N·n).
     gz: DMatrix<f64>,
+    gz_damping: DMatrix<f64>,
+    scratch: DMatrix<f64>,
+    grad: Vec<f64>,
 }
 
 /// The HIMPC (or HIQP) controller.
@@ -388,6 +399,8 @@ pub struct Himpc {
     /// and their sum since reset.
     full_form_step: usize,
     full_form_levels: usize,
+    /// τ₀ of the last step (the full forms formed on demand need it).
+    tau0: DVector<f64>,
 }
 
 fn qp_error(e: tdectl_qp::InputError) -> ControlError {
@@ -628,10 +641,17 @@ impl Level {
             name,
             w,
             ww,
-            h,
-            f: DVector::zeros(nx),
-            a_eq,
-            b_eq: DVector::zeros(me),
+            full: RefCell::new(FullForm {
+                h,
+                f: DVector::zeros(nx),
+                a_eq,
+                b_eq: DVector::zeros(me),
+                gz: DMatrix::zeros(m, n),
+                gz_damping: DMatrix::zeros(n, n),
+                scratch: DMatrix::zeros(n, n),
+                grad: vec![0.0; nx],
+            }),
+            full_formed: Cell::new(false),
             solver,
             status: Status::Solved,
             h_soft,
@@ -648,14 +668,11 @@ impl Level {
             soft_status: None,
             c: vec![0.0; nh * m],
             groups,
-            gz: DMatrix::zeros(m, n),
-            scratch: DMatrix::zeros(n, n),
-            grad: vec![0.0; nx],
             damping: rows.damping.clone().filter(|&(_, _, first)| l >= first).map(|(range, q_w, _)| {
                 let w = prediction_weights(range.clone(), &rows.kp, &rows.kv, nh, dt);
                 let ww = weight_products(&w, range.len(), nh);
-                let (groups, gz) = (cost::groups(range.clone(), &rows.kp, &rows.kv), DMatrix::zeros(n, n));
-                RowsCost { c: vec![0.0; nh * range.len()], rows: range, w, ww, q_w, groups, gz }
+                let groups = cost::groups(range.clone(), &rows.kp, &rows.kv);
+                RowsCost { c: vec![0.0; nh * range.len()], rows: range, w, ww, q_w, groups }
             }),
             reduced,
             reduced_step: false,
@@ -761,6 +778,7 @@ impl Himpc {
             qdd0: vec![0.0; n],
             full_form_step: 0,
             full_form_levels: 0,
+            tau0: DVector::zeros(n),
         })
     }
 
@@ -893,82 +911,48 @@ impl Himpc {
     /// Level `l`'s problem (the levels above solved) and its QP: the null-space form when it has
     /// one and the rows above have full rank, else the full form with (4.33g) as rows.
     fn form_level(&mut self, l: usize, tau0: &DVector<f64>) -> ControlResult<()> {
-        self.form_full(l, tau0);
+        self.level_errors(l, tau0);
         self.level_bounds(l);
         let reduced = self.form_reduced(l, tau0)?;
         let lv = &mut self.levels[l];
         lv.reduced_step = reduced;
+        lv.full_formed.set(false);
         if !reduced {
             self.full_form_step += lv.reduced.is_some() as usize;
+            self.form_full(l);
+            let lv = &mut self.levels[l];
+            let full = lv.full.borrow();
             // Without inequality tasks C is constant and level 1 has no equalities: H alone.
-            if lv.a_eq.nrows() == 0 && self.gb.nrows() == 0 {
-                lv.solver.update_hessian(&lv.h).map_err(qp_error)?;
+            if full.a_eq.nrows() == 0 && self.gb.nrows() == 0 {
+                lv.solver.update_hessian(&full.h).map_err(qp_error)?;
             } else {
-                lv.solver.update(&lv.h, &lv.a_eq, &self.c).map_err(qp_error)?;
+                lv.solver.update(&full.h, &full.a_eq, &self.c).map_err(qp_error)?;
             }
         }
         Ok(())
     }
 
-    /// H, f, A_eq, b_eq of level `l` in the full form (what the snapshots and the softened QP
-    /// use): H = 2Q Σ_groups (Σ_j w w) ⊗ Gᵀ diag(q) G + 2R DᵀD ⊗ I (Remark 22); f = 2Q Gᵀ Σ_j w c_j
-    /// − 2R τ₀ at s = 0; with joint damping (ours) its rows' terms too.
-    fn form_full(&mut self, l: usize, tau0: &DVector<f64>) {
-        let (n, nh) = (self.n, self.horizon);
+    /// c_j of level `l`'s rows and of its joint damping rows (U = 0).
+    fn level_errors(&mut self, l: usize, tau0: &DVector<f64>) {
         let mut levels = std::mem::take(&mut self.levels);
-        let (upper, lower) = levels.split_at_mut(l);
-        let lv = &mut lower[0];
         let p = self.prediction();
-        lv.h.fill(0.0);
-        lv.f.fill(0.0);
+        let lv = &mut levels[l];
         p.errors(lv.rows.clone(), &mut lv.c, tau0);
-        copy_rows(&self.g, lv.rows.clone(), &mut lv.gz);
-        let own = RowCost {
-            gz: &lv.gz,
-            w: &lv.w,
-            ww: &lv.ww,
-            e: &lv.c,
-            weight: &self.weight[lv.rows.clone()],
-            groups: &lv.groups,
-            q_w: lv.q_w,
-            reversed: false,
-        };
-        own.add(&mut lv.h, &mut lv.f, &mut lv.scratch, nh);
         if let Some(d) = lv.damping.as_mut() {
             p.errors(d.rows.clone(), &mut d.c, tau0);
-            copy_rows(&self.g, d.rows.clone(), &mut d.gz);
-            let cost = RowCost {
-                gz: &d.gz,
-                w: &d.w,
-                ww: &d.ww,
-                e: &d.c,
-                weight: &self.weight[d.rows.clone()],
-                groups: &d.groups,
-                q_w: d.q_w,
-                reversed: false,
-            };
-            cost.add(&mut lv.h, &mut lv.f, &mut lv.scratch, nh);
-        }
-        add_input_weight(&mut lv.h, lv.r_w, n, nh);
-        add_input_gradient(&mut lv.f, None, None, tau0, lv.r_w, nh, &mut lv.grad);
-        // (4.33g) in U: G_p U_j = G_p U*_{l−1, j} for the rows of every higher level.
-        if let Some(prev) = upper.last() {
-            let above = upper[0].rows.start..lv.rows.start;
-            let ma = above.len();
-            for j in 0..nh {
-                for (k, row) in above.clone().enumerate() {
-                    let eq = j * ma + k;
-                    let mut b = 0.0;
-                    for a in 0..n {
-                        let gv = self.g[(row, a)];
-                        lv.a_eq[(eq, j * n + a)] = gv;
-                        b += gv * prev.solution[j * n + a];
-                    }
-                    lv.b_eq[eq] = b;
-                }
-            }
         }
         self.levels = levels;
+    }
+
+    /// Level `l`'s full form from this step's predictions, unless formed already.
+    fn form_full(&self, l: usize) {
+        let lv = &self.levels[l];
+        if lv.full_formed.get() {
+            return;
+        }
+        let prev = l.checked_sub(1).map(|p| (&self.levels[p].solution, self.levels[0].rows.start));
+        form_full(&self.prediction(), &self.weight, lv, prev, &self.tau0, &mut lv.full.borrow_mut());
+        lv.full_formed.set(true);
     }
 
     /// The general rows' bounds of level `l`: the inequality tasks of this level and the ones
@@ -1130,7 +1114,8 @@ impl Himpc {
             return status;
         }
         budget.limit(&mut lv.solver);
-        let status = lv.solver.solve_with_bounds(&lv.f, &lv.b_eq, &lv.l, &lv.u, &self.lb, &self.ub);
+        let full = lv.full.borrow();
+        let status = lv.solver.solve_with_bounds(&full.f, &full.b_eq, &lv.l, &lv.u, &self.lb, &self.ub);
         lv.iterations = lv.solver.iterations();
         status
     }
@@ -1138,12 +1123,14 @@ impl Himpc {
     /// Level `l`'s softened QP (the full form, its hard one infeasible).
     fn solve_soft(&mut self, l: usize, budget: &mut StepBudget) -> ControlResult<QpMode> {
         let nx = self.n * self.horizon;
+        self.form_full(l);
         let lv = &mut self.levels[l];
+        let full = lv.full.borrow();
         let ns = lv.f_soft.len() - nx;
-        lv.h_soft.view_mut((0, 0), (nx, nx)).copy_from(&lv.h);
-        lv.a_eq_soft.view_mut((0, 0), (lv.a_eq.nrows(), nx)).copy_from(&lv.a_eq);
+        lv.h_soft.view_mut((0, 0), (nx, nx)).copy_from(&full.h);
+        lv.a_eq_soft.view_mut((0, 0), (full.a_eq.nrows(), nx)).copy_from(&full.a_eq);
         lv.soft_solver.update(&lv.h_soft, &lv.a_eq_soft, &lv.c_soft).map_err(qp_error)?;
-        lv.f_soft.rows_mut(0, nx).copy_from(&lv.f);
+        lv.f_soft.rows_mut(0, nx).copy_from(&full.f);
         lv.f_soft.rows_mut(nx, ns).fill(self.soft_penalty);
         let rows = lv.l.len();
         lv.u_soft.rows_mut(0, rows).copy_from(&lv.u);
@@ -1153,12 +1140,13 @@ impl Himpc {
         budget.limit(&mut lv.soft_solver);
         let s = lv.soft_solver.solve_with_bounds(
             &lv.f_soft,
-            &lv.b_eq,
+            &full.b_eq,
             &lv.l_soft,
             &lv.u_soft,
             &lv.lb_soft,
             &lv.ub_soft,
         );
+        drop(full);
         lv.soft_status = Some(s);
         let it = lv.soft_solver.iterations();
         lv.iterations += it;
@@ -1169,6 +1157,68 @@ impl Himpc {
         } else {
             lv.soft_solver.reset();
             Ok(QpMode::Fallback)
+        }
+    }
+}
+
+/// H, f, A_eq, b_eq of level `lv` in the full form (its own QP, the softened QP and the
+/// snapshots), below the level whose solution is `prev` (with the first row above it):
+/// H = 2Q Σ_groups (Σ_j w w) ⊗ Gᵀ diag(q) G + 2R DᵀD ⊗ I (Remark 22); f = 2Q Gᵀ Σ_j w c_j − 2R τ₀
+/// at s = 0; with joint damping (ours) its rows' terms too; (4.33g) as G_p U_j = G_p U*_{l−1, j}.
+fn form_full(
+    p: &Prediction<'_>,
+    weight: &[f64],
+    lv: &Level,
+    prev: Option<(&DVector<f64>, usize)>,
+    tau0: &DVector<f64>,
+    full: &mut FullForm,
+) {
+    let (n, nh, g) = (p.n, p.nh, p.g);
+    let FullForm { h, f, a_eq, b_eq, gz, gz_damping, scratch, grad } = full;
+    h.fill(0.0);
+    f.fill(0.0);
+    copy_rows(g, lv.rows.clone(), gz);
+    let own = RowCost {
+        gz,
+        w: &lv.w,
+        ww: &lv.ww,
+        e: &lv.c,
+        weight: &weight[lv.rows.clone()],
+        groups: &lv.groups,
+        q_w: lv.q_w,
+        reversed: false,
+    };
+    own.add(h, f, scratch, nh);
+    if let Some(d) = lv.damping.as_ref() {
+        copy_rows(g, d.rows.clone(), gz_damping);
+        let cost = RowCost {
+            gz: gz_damping,
+            w: &d.w,
+            ww: &d.ww,
+            e: &d.c,
+            weight: &weight[d.rows.clone()],
+            groups: &d.groups,
+            q_w: d.q_w,
+            reversed: false,
+        };
+        cost.add(h, f, scratch, nh);
+    }
+    add_input_weight(h, lv.r_w, n, nh);
+    add_input_gradient(f, None, None, tau0, lv.r_w, nh, grad);
+    if let Some((prev, first)) = prev {
+        let above = first..lv.rows.start;
+        let ma = above.len();
+        for j in 0..nh {
+            for (k, row) in above.clone().enumerate() {
+                let eq = j * ma + k;
+                let mut b = 0.0;
+                for a in 0..n {
+                    let gv = g[(row, a)];
+                    a_eq[(eq, j * n + a)] = gv;
+                    b += gv * prev[j * n + a];
+                }
+                b_eq[eq] = b;
+            }
         }
     }
 }
@@ -1437,6 +1487,7 @@ impl Controller for Himpc {
             lv.iterations = 0;
         }
         self.full_form_step = 0;
+        self.tau0.copy_from(&meas.tau_prev);
         let mut budget = StepBudget::start(&self.budget, self.per_qp);
         let mut softened = false;
         // The first level that did not finish, and the last one that did.
@@ -1547,8 +1598,11 @@ impl Controller for Himpc {
 
     /// The QPs started in the last step (levels dropped after a failed one are not visited).
     fn visit_qps(&self, visit: &mut dyn FnMut(&QpSnapshot<'_>)) {
-        for lv in self.levels.iter().filter(|l| l.attempted) {
-            // Always the full form: a null-space level's solution and work are shown with it.
+        for (l, lv) in self.levels.iter().enumerate().filter(|(_, l)| l.attempted) {
+            // Always the full form (formed now if the step did not need it): a null-space
+            // level's solution and work are shown with it.
+            self.form_full(l);
+            let full = lv.full.borrow();
             let (x, iterations) = match lv.reduced.as_ref().filter(|_| lv.reduced_step) {
                 Some(rd) => (&rd.x_full, rd.solver.iterations()),
                 None => (lv.solver.x(), lv.solver.iterations()),
@@ -1556,10 +1610,10 @@ impl Controller for Himpc {
             visit(&QpSnapshot {
                 name: &lv.name,
                 constant_matrices: false,
-                h: &lv.h,
-                f: &lv.f,
-                a_eq: &lv.a_eq,
-                b_eq: &lv.b_eq,
+                h: &full.h,
+                f: &full.f,
+                a_eq: &full.a_eq,
+                b_eq: &full.b_eq,
                 c: &self.c,
                 l: &lv.l,
                 u: &lv.u,
@@ -1576,7 +1630,7 @@ impl Controller for Himpc {
                     h: &lv.h_soft,
                     f: &lv.f_soft,
                     a_eq: &lv.a_eq_soft,
-                    b_eq: &lv.b_eq,
+                    b_eq: &full.b_eq,
                     c: &lv.c_soft,
                     l: &lv.l_soft,
                     u: &lv.u_soft,
