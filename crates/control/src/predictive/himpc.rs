@@ -102,7 +102,8 @@
 //! loses rank (σ_min/σ_max < 1e-7, a singular configuration) or n − m_above ≤ 0, the level is
 //! solved in the full form for that step (diagnostic `qp_full_levels`,
 //! [`Himpc::full_form_levels`]); a level whose null-space QP is infeasible is softened in the full
-//! form exactly as before. [`HimpcConfig::null_space`] = false solves every level in the full form.
+//! form exactly as before. [`HimpcConfig::null_space`] = false solves every level in the full form,
+//! and so does HIQP (N = 1), whose QPs of n variables are cheaper than the basis's SVD.
 //! Both forms price the task rows as (Σ_j w w) ⊗ Gᵀ diag(q) G per group of rows with equal gains
 //! (Remark 22: J, hence w, is held over the horizon). Snapshots ([`Controller::visit_qps`]) show
 //! every level in the full form, with the null-space solution as its x.
@@ -203,7 +204,7 @@ pub struct HimpcConfig {
     pub tde_margin: Option<TdeMarginConfig>,
     /// Levels below the first solved in the null-space form of their priority equalities
     /// (module docs, "The null-space form"; the same solutions as the full form); `true` by
-    /// default, `false` solves every level with (4.33g) as equality rows.
+    /// default (N ≥ 2 only), `false` solves every level with (4.33g) as equality rows.
     pub null_space: bool,
 }
 
@@ -625,7 +626,8 @@ impl Level {
         let name =
             if l < r { format!("{}_level{}", cfg.name, l + 1) } else { format!("{}_null_damping", cfg.name) };
         let groups = cost::groups(range.clone(), &rows.kp, &rows.kv);
-        let reduced = if cfg.null_space && l > 0 && above < n {
+        // At N = 1 (HIQP) the basis's SVD costs more than the smaller QP saves.
+        let reduced = if cfg.null_space && cfg.horizon > 1 && l > 0 && above < n {
             let mut h_r = DMatrix::zeros((n - above) * nh, (n - above) * nh);
             add_input_weight_reversed(&mut h_r, rows.r_weights[l], n - above, nh);
             let dense_from = n_rows - cfg.tasks.bound_rows() * nh;
