@@ -38,7 +38,7 @@ cells = [sys.argv[1], d["steps"], d["status"].split(" ")[0], "%.2f" % t["p50"], 
 print("| " + " | ".join(str(c) for c in cells) + " |")
 '
 
-echo "| case | steps | status | p50 µs | p99 µs | p99.9 µs | max µs | QP iterations p50 / p99 / max | deadline misses (500 µs) | budget fallbacks |"
+echo "| case | steps | loop | p50 µs | p99 µs | p99.9 µs | max µs | QP iterations p50 / p99 / max | deadline misses (500 µs) | budget fallbacks |"
 echo "|---|---|---|---|---|---|---|---|---|---|"
 case_ "PD, planar3 (the loop's noise)" scenarios/planar3-pd-sinusoid.toml --repeat 4
 for s in s1 s3; do

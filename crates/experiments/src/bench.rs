@@ -10,6 +10,9 @@ use serde::Serialize;
 use std::time::Instant;
 use tdectl_sim::{LoopStatus, StepRecord};
 
+/// [`BenchReport::status`] when every repeat ran to its end.
+pub const COMPLETED: &str = "completed";
+
 /// The machine a benchmark ran on.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Machine {
@@ -77,8 +80,10 @@ pub struct BenchReport {
     pub steps: usize,
     /// Closed-loop runs (each with a fresh plant and controller).
     pub repeats: usize,
-    /// `ok`, or how the first repeat that did not finish ended (`diverged: …`, `failed: …`);
-    /// the statistics are then over the steps that ran.
+    /// `completed` (every repeat ran to its end), or how the first repeat that did not end
+    /// (`diverged: …`, `failed: …`); the statistics are then over the steps that ran. This says
+    /// what the timings cover, not whether the run was healthy: `tdectl run` judges that (limits,
+    /// health warnings).
     pub status: String,
     /// Time of `Controller::step` per step over all steps of all repeats, µs (`max`: the
     /// longest of all of them).
@@ -136,7 +141,7 @@ pub fn bench_scenario(loaded: &LoadedScenario, repeats: usize) -> ExperimentResu
     times.try_reserve_exact(capacity).map_err(|_| reserve_error("step times"))?;
     let mut iterations: Vec<f64> = Vec::new();
     let mut repeat_p50_us = Vec::with_capacity(repeats);
-    let mut status = "ok".to_string();
+    let mut status = COMPLETED.to_string();
     let mut first: Option<(String, String, usize)> = None;
     let mut has_iterations = false;
     let mut budget_fallbacks: Option<usize> = None;
@@ -170,7 +175,7 @@ pub fn bench_scenario(loaded: &LoadedScenario, repeats: usize) -> ExperimentResu
             budget_fallbacks = Some(budget_fallbacks.unwrap_or(0) + fallbacks);
         }
         wall_time_s += wall.elapsed().as_secs_f64();
-        if status == "ok" {
+        if status == COMPLETED {
             match end {
                 LoopStatus::Ok => {}
                 LoopStatus::Diverged { time, reason } => {

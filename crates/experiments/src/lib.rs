@@ -40,7 +40,7 @@ mod summary;
 pub mod tasks;
 pub mod tde_tuning;
 
-pub use bench::{bench_scenario, BenchReport};
+pub use bench::{bench_scenario, BenchReport, COMPLETED as BENCH_COMPLETED};
 pub use build::hardware_effects;
 pub use build::input_files;
 pub use build::{check_scenario, embed, Embedded};

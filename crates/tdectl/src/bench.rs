@@ -34,7 +34,7 @@ pub fn describe(r: &BenchReport) -> String {
         if r.repeats == 1 { "" } else { "s" }
     );
     s += &format!("  machine: {}, {} logical cores; {} build\n", r.machine.cpu, r.machine.cores, r.profile);
-    if r.status != "ok" {
+    if r.status != tdectl_experiments::BENCH_COMPLETED {
         s += &format!("  status: {} (statistics over the steps that ran)\n", r.status);
     }
     let t = &r.step_time_us;

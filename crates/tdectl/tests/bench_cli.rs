@@ -29,7 +29,7 @@ fn impc_bench_reports_times_and_qp_iterations() {
     assert_eq!(v["joints"], 3);
     assert_eq!(v["repeats"], 2);
     assert_eq!(v["steps"], 400);
-    assert_eq!(v["status"], "ok");
+    assert_eq!(v["status"], "completed");
     assert!(["release", "debug"].contains(&v["profile"].as_str().unwrap()));
     assert!(!v["machine"]["cpu"].as_str().unwrap().is_empty());
     assert!(v["machine"]["cores"].as_u64().unwrap() >= 1);
