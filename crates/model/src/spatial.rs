@@ -236,30 +236,12 @@ impl Placement {
     }
 
     /// `Xᵀ·A·X` for a symmetric 6×6 `A` given in the child frame, with `X` the parent → child
-    /// motion map: the articulated-body inertia `A` expressed in the parent frame.
-    ///
-    /// Written block-wise because it is the inner loop of ABA.
+    /// motion map: the articulated-body inertia `A` expressed in the parent frame
+    /// ([`Self::add_act_symmetric6`] into zeros).
     #[inline]
     pub fn act_symmetric6(&self, a: &Matrix6<f64>) -> Matrix6<f64> {
-        let r = &self.rotation;
-        let rt = r.transpose();
-        let p = skew(&self.translation);
-        let ab: Mat3 = a.fixed_view::<3, 3>(0, 0).into_owned();
-        let bb: Mat3 = a.fixed_view::<3, 3>(0, 3).into_owned();
-        let cb: Mat3 = a.fixed_view::<3, 3>(3, 3).into_owned();
-        let a1 = r * ab * rt;
-        let b1 = r * bb * rt;
-        let c1 = r * cb * rt;
-        // P is skew and A' symmetric, so A'P = −(PA')ᵀ and B'ᵀP = −(PB')ᵀ: three products, not five.
-        let pa = p * a1;
-        let pb = p * b1;
-        let tr = b1 + pa.transpose(); // = B' − A'P
-        let br = c1 + pb + pb.transpose() - pa * p; // = C' + PB' − B'ᵀP − PA'P
         let mut out = Matrix6::zeros();
-        out.fixed_view_mut::<3, 3>(0, 0).copy_from(&a1);
-        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&tr);
-        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&tr.transpose());
-        out.fixed_view_mut::<3, 3>(3, 3).copy_from(&br);
+        self.add_act_symmetric6(a, &mut out);
         out
     }
 }
@@ -612,6 +594,10 @@ mod tests {
         let xm = x.inverse_motion_matrix();
         let dense = xm.transpose() * a * xm;
         assert!((x.act_symmetric6(&a) - dense).norm() < 1e-13);
+        // Added into what is there, as ABA adds into the parent's articulated inertia.
+        let mut out = a;
+        x.add_act_symmetric6(&a, &mut out);
+        assert!((out - a - dense).norm() < 1e-13);
     }
 
     #[test]
