@@ -195,7 +195,10 @@ fn joint_damping_bad_values_name_the_key() {
         (o(&["controller.joint_damping=1.0", "controller.joint_damping_kv=-1.0"]), "joint_damping.kv"),
         (o(&["controller.joint_damping_from=2"]), "controller.joint_damping_from"),
         (o(&["controller.joint_damping=0.1", "controller.joint_damping_from=0"]), "levels count from 1"),
-        (o(&["controller.joint_damping=0.1", "controller.joint_damping_from=3"]), "1 … 2"),
+        (
+            o(&["controller.joint_damping=0.1", "controller.joint_damping_from=3"]),
+            "controller.joint_damping_from = 3: must be a level of the hierarchy, 1 … 2",
+        ),
     ] {
         let e = match load_scenario(&path, &over) {
             Ok(l) => check_scenario(&l).err().map(|e| e.to_string()).unwrap_or_default(),

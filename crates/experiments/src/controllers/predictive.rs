@@ -253,7 +253,12 @@ impl HimpcSpec {
             },
             qp: tdectl_qp::Settings { max_iterations: self.max_iterations.unwrap_or(500), ..d.qp },
             null_damping: self.null_damping,
-            joint_damping: joint_damping(self.joint_damping, self.joint_damping_kv, self.joint_damping_from)?,
+            joint_damping: joint_damping(
+                self.joint_damping,
+                self.joint_damping_kv,
+                self.joint_damping_from,
+                r,
+            )?,
             torque_rate: c.native_torque_rate()?,
             budget: Budget { iterations: self.budget_iterations, time_us: self.budget_time_us },
             tde_margin: tde_margin(self.tde_margin, self.tde_margin_window)?,
@@ -379,12 +384,13 @@ fn tde_margin(factor: Option<f64>, window: Option<usize>) -> ExperimentResult<Op
     }
 }
 
-/// `controller.joint_damping`, `joint_damping_kv` and `joint_damping_from`: the term or none; the
-/// latter two need the first.
+/// `controller.joint_damping`, `joint_damping_kv` and `joint_damping_from` for a hierarchy of
+/// `levels`: the term or none; the latter two need the first.
 fn joint_damping(
     weight: Option<f64>,
     kv: Option<f64>,
     from: Option<usize>,
+    levels: usize,
 ) -> ExperimentResult<Option<JointDamping>> {
     let needs = |key: &str, value: String| ExperimentError::Scenario {
         key: format!("controller.{key}"),
@@ -405,6 +411,13 @@ fn joint_damping(
                 key: "controller.joint_damping_from".into(),
                 value: "0".into(),
                 reason: "levels count from 1".into(),
+            })
+        }
+        Some(l) if l > levels => {
+            return Err(ExperimentError::Scenario {
+                key: "controller.joint_damping_from".into(),
+                value: format!("{l}"),
+                reason: format!("must be a level of the hierarchy, 1 … {levels}"),
             })
         }
         Some(l) => l - 1,
