@@ -9,17 +9,32 @@ SCENARIO --franka HOST`).
 franky-sim (PyPI `franky-sim`, 1.0.4) is used as installed, never edited: the faults are
 injected by subclassing its `FrankaRobotServer` (`_handle_udp_command`, `_pre_process_commands`,
 `_post_process_commands`, `send_state`, `_get_state_bytes`, `robot_state`, `library_version`,
-`_reset_state`) and its `SimulationServer` (`init`, to build the subclass; `_run_loop`, to keep
-an exception of the server thread for `Fr3Server.error`).  Two private attributes of franky-sim
-are read through their name-mangled names, each marked where used:
-`_FrankaRobotServer__control_mode` (whether the server is in torque mode) and
-`_FrankaServer__command_class_map` (to put a reflex-clearing AutomaticErrorRecovery in it).
+`_reset_state`) and its `SimulationServer` (`init`, to build the subclass; `run_once`, for the
+answer wait below; `_run_loop`, to keep an exception of the server thread for
+`Fr3Server.error`).  Private attributes of franky-sim are read through their name-mangled
+names, each marked where used: `_FrankaRobotServer__control_mode` (whether the server is in
+torque mode), `_FrankaServer__command_class_map` (to put a reflex-clearing
+AutomaticErrorRecovery in it) and `_FrankaServer__udp_socket`, `_FrankaServer__tcp_socket`,
+`_FrankaServer__udp_receiver` and `_FrankaServer__message_id` (to wait for the client's answer).
 
 Tick: franky-sim's `run_once` processes TCP and then all queued UDP commands, applies the
 newest command as torque (plus gravity), steps MuJoCo 1 ms, and sends one state, then sleeps for
 the rest of the millisecond.  So a command answering state n is applied in tick n+1 and shows as
 `tau_J_d` in state n+1 (if it arrived before tick n+1 began); a later one is overwritten by the
 next one when both arrive in the same tick.
+
+Answer wait (`answer_timeout`, default 5 ms): a real FR3 runs its 1 kHz cycle on a real-time
+machine, so a client that answers within the cycle always makes the next one. franky-sim's tick
+here is a Python thread on a shared machine: a tick that ran long (scheduling, the GIL) leaves
+less than the rest of the millisecond before the next one reads the commands, and a 1 kHz
+client then misses whole stretches of ticks that it answered in time (measured: 1198 of 9994
+HIMPC commands at ~150 us per answer in one full test run, runs of up to 101 ticks). So after
+sending a state in torque mode the server waits, besides the rest of its millisecond, until
+that state's answer (a command with its message id or a later one) or a TCP message has
+arrived, or `answer_timeout` has passed, before the next tick reads them. A command the fixture
+drops or delays is still one that arrived; a client slower than `answer_timeout` is still late.
+How fast the client answered is the drive's `response_us`, not a count of misses.
+`answer_timeout=None` keeps franky-sim's own timing.
 
 Faults (all off by default; "torque mode" = after Move(controller 2 external, motion generator 4
 none) was answered kMotionStarted, until the motion ends; ticks are 1 ms of simulated time):
@@ -90,7 +105,9 @@ franky-sim behaviour a client should know (1.0.4, read from its sources and chec
 
 from __future__ import annotations
 
+import select
 import threading
+import time
 from typing import Optional, Sequence
 
 import numpy as np
@@ -149,6 +166,7 @@ class _FaultyRobotServer(FrankaRobotServer):
         self._fx_reflex = False
         self._fx_reflex_fired = False
         self._fx_reflex_reply_id = 0
+        self._fx_awaiting = False
         super().__init__(robot, hostname_candidates)
         # Name-mangled private of franky_sim.franka_server.FrankaServer: its command table.
         self._FrankaServer__command_class_map[RobotCommand.kAutomaticErrorRecovery] = _RecoveringAER
@@ -251,6 +269,40 @@ class _FaultyRobotServer(FrankaRobotServer):
                 self._fx_truncate_next = True
         super().send_state()
         fx._bump("states_sent")
+        self._fx_awaiting = self._in_torque_mode()
+
+    def wait_for_answer(self, timeout: float) -> None:
+        """After a torque-mode state: until its answer (a command with its message id or a
+        later one) or a TCP message has arrived, at most `timeout` seconds (see the module
+        docstring). The datagrams read meanwhile go into franky-sim's own receive buffer, in
+        order, so that the next tick handles them as if they had waited in the socket; an older
+        answer among them does not end the wait, or a client one state behind would stay so."""
+        if not self._fx_awaiting:
+            return
+        self._fx_awaiting = False
+        # Name-mangled privates of franky_sim.franka_server.FrankaServer: its client sockets,
+        # its UDP receive buffer and the id the next state will carry.
+        udp, tcp = self._FrankaServer__udp_socket, self._FrankaServer__tcp_socket
+        if udp is None:
+            return
+        receiver = self._FrankaServer__udp_receiver
+        state_id = self._FrankaServer__message_id - 1
+        socks = [udp] + ([tcp] if tcp is not None else [])
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return
+            readable, _, _ = select.select(socks, [], [], left)
+            if not readable or tcp in readable:
+                return
+            try:
+                chunk = udp.recv(65536)
+            except BlockingIOError:
+                continue
+            receiver.buffer.extend(chunk)
+            if len(chunk) >= 8 and int.from_bytes(chunk[:8], "little") >= state_id:
+                return
 
     def _get_state_bytes(self):
         data = super()._get_state_bytes()
@@ -275,6 +327,20 @@ class _SimulationServer(SimulationServer):
             self.robot_servers.append(rs)
         self.sim.start()
 
+    def run_once(self, realtime=True):
+        # As SimulationServer.run_once, with the answer wait between the state and the sleep.
+        start_time = time.time()
+        for rs in self.robot_servers:
+            rs.process_commands()
+        self.sim.step()
+        for rs in self.robot_servers:
+            rs.send_state()
+        timeout = self._owner.answer_timeout
+        if timeout is not None:
+            for rs in self.robot_servers:
+                rs.wait_for_answer(timeout)
+        time.sleep(max(0.0, 0.001 * float(realtime) - (time.time() - start_time)))
+
     def _run_loop(self, realtime):
         try:
             super()._run_loop(realtime)
@@ -298,6 +364,7 @@ class Fr3Server:
         reflex_after: Optional[float] = None,
         library_version: int = 10,
         realtime: float = True,
+        answer_timeout: Optional[float] = 0.005,
     ):
         if len(initial_q) != 7:
             raise ValueError("initial_q needs 7 joint positions")
@@ -312,6 +379,9 @@ class Fr3Server:
         self.reflex_after = reflex_after
         self.library_version = int(library_version)
         self.realtime = realtime
+        if answer_timeout is not None and not answer_timeout > 0:
+            raise ValueError("answer_timeout must be > 0 or None")
+        self.answer_timeout = answer_timeout
         #: message ids of the commands dropped / delayed (appended by the server thread).
         self.dropped_ids: list[int] = []
         self.delayed_ids: list[int] = []

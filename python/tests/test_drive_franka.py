@@ -28,21 +28,26 @@ def drive(server, scenario, out, **kw):
     return tdectl.drive(scenario, server.host, str(out), **kw)
 
 
-# The 10 s runs share two cores with the simulator's Python thread: a stall of either of a few
-# tens of milliseconds (measured once in a full test run: 21 cycles) is this machine, not the
-# protocol. They tolerate 100 missed cycles in a row and bound the total instead; the bound on a
-# run of misses is tested on its own below.
-LOADED = {"max_missed_commands": 100}
+# The runs share two cores with the simulator's Python thread. The fixture waits for each answer
+# (Fr3Server's answer_timeout, 5 ms), so a command is missed only when the client answers later
+# than that; without the wait a tick of the simulator that ran long made the client miss whole
+# stretches it answered in time (468 and 79 of 10 000 HIMPC cycles in two runs at load 2-5,
+# against 0 and 0 with it). The whole process also stalls now and then on this VM, up to ~100 ms
+# (seen inside MuJoCo's step, with no garbage collection running), which the 20 ms watchdog
+# would take for a silent robot: the runs allow 250 ms (STALLS), the watchdog's own test too.
+STALLS = {"state_timeout_ms": 250.0}
+LOADED = {"max_missed_commands": 100, **STALLS}
 
 
 def assert_misses_accounted(d):
-    """The commands the robot did not apply are counted, and a run that finished had no run of
-    them longer than it tolerates. How many there are is this machine's timing (about 0.2 % of
-    the cycles in most runs here; 12 % once, in a fresh clone's first test run, with the tracking
-    still within its bounds), so it is reported, not asserted: timings belong to the benchmarks."""
+    """The commands the robot did not apply are counted, a run that finished had no run of them
+    longer than it tolerates, and with the fixture's answer wait they are rare: each is an answer
+    later than 5 ms (0 in most runs here)."""
     assert 0 <= d["commands_not_applied"] <= d["states"], d
     assert d["max_consecutive_not_applied"] <= LOADED["max_missed_commands"], d
     assert d["max_consecutive_not_applied"] <= d["commands_not_applied"], d
+    assert d["commands_not_applied"] <= 0.01 * d["states"], d
+    assert d["max_consecutive_not_applied"] <= 5, d
 
 
 def test_aismc_tracks_a_joint_sinusoid_for_10_s(tmp_path):
@@ -83,7 +88,7 @@ def test_himpc_tracks_tcp_position_orientation_and_posture_for_10_s(tmp_path):
 
 def test_a_silent_server_ends_the_run_by_the_watchdog(tmp_path):
     with Fr3Server(initial_q=READY, stop_sending_after=0.5) as srv:
-        s = drive(srv, AISMC, tmp_path / "silent", set={"duration": 3.0})
+        s = drive(srv, AISMC, tmp_path / "silent", set={"duration": 3.0}, **STALLS)
     assert s["status"].startswith("failed"), s["status"]
     assert "watchdog" in s["drive"]["stop"] and "stopped sending" in s["drive"]["stop"]
     assert "StopMove sent" in s["drive"]["stop"]
@@ -92,7 +97,7 @@ def test_a_silent_server_ends_the_run_by_the_watchdog(tmp_path):
 
 def test_dropped_and_late_commands_are_counted_and_bounded(tmp_path):
     with Fr3Server(initial_q=READY, drop_every=50, delay_every=73) as srv:
-        s = drive(srv, AISMC, tmp_path / "drops", set={"duration": 2.0})
+        s = drive(srv, AISMC, tmp_path / "drops", set={"duration": 2.0}, **STALLS)
         dropped, delayed = srv.stats["commands_dropped"], srv.stats["commands_delayed"]
     assert s["status"] == "ok", s["status_detail"]
     d = s["drive"]
@@ -112,7 +117,7 @@ def test_too_many_missed_commands_end_the_run(tmp_path):
 
 def test_a_malformed_packet_is_an_error_not_a_panic(tmp_path):
     with Fr3Server(initial_q=READY, bad_packet_at=300) as srv:
-        s = drive(srv, AISMC, tmp_path / "bad", set={"duration": 2.0})
+        s = drive(srv, AISMC, tmp_path / "bad", set={"duration": 2.0}, **STALLS)
     assert s["status"].startswith("failed")
     assert "100 bytes" in s["drive"]["stop"] and "1377" in s["drive"]["stop"]
     assert s["simulated_time"] == pytest.approx(0.3, abs=0.05)
@@ -120,7 +125,7 @@ def test_a_malformed_packet_is_an_error_not_a_panic(tmp_path):
 
 def test_a_reflex_ends_the_run_naming_its_reason(tmp_path):
     with Fr3Server(initial_q=READY, reflex_after=0.4) as srv:
-        s = drive(srv, AISMC, tmp_path / "reflex", set={"duration": 2.0})
+        s = drive(srv, AISMC, tmp_path / "reflex", set={"duration": 2.0}, **STALLS)
     assert s["status"].startswith("failed")
     assert "joint_velocity_violation" in s["drive"]["stop"], s["drive"]["stop"]
 

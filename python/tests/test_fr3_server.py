@@ -215,6 +215,38 @@ def test_delay_every_3(check_thread):
         assert on_time >= 0.5 * len(prompt), (on_time, len(prompt))
 
 
+def test_the_answer_wait_gives_a_slow_answer_its_tick(check_thread):
+    """A client that answers each state 2 ms after it came (twice franky-sim's tick): with the
+    fixture's answer wait its command is applied in the next tick; with franky-sim's own timing
+    (answer_timeout=None) the next tick has already read the commands, and it shows late."""
+    on_time = {}
+    for timeout in (0.005, None):
+        with Fr3Server(answer_timeout=timeout) as srv, Fr3Wire(srv.host) as c:
+            check_thread(srv)
+            torque_session(c)
+            states, sent = {}, []
+            for _ in range(150):
+                s = c.recv_state()
+                # The newest state, as a real client answers: one queued behind it would keep
+                # this client a state behind for good.
+                try:
+                    while True:
+                        states[s.message_id] = s
+                        s = parse_state(*c.recv_datagram(timeout=0.0))
+                except BlockingIOError:
+                    pass
+                states[s.message_id] = s
+                time.sleep(0.002)
+                c.send_torque(s.message_id, tau_for(s.message_id))
+                sent.append(s.message_id)
+            c.finish(last_id=max(states))
+        ids = [m for m in sent[10:] if m + 1 in states]
+        on_time[timeout] = sum(answered(states[m + 1]) == m for m in ids) / len(ids)
+    # Loose: a stall of this Python client beyond 5 ms misses a tick even with the wait.
+    assert on_time[0.005] >= 0.9, on_time
+    assert on_time[None] <= 0.1, on_time
+
+
 def test_stop_sending_after_0_2(check_thread):
     with Fr3Server(stop_sending_after=0.2) as srv, Fr3Wire(srv.host) as c:
         check_thread(srv)
