@@ -5,6 +5,10 @@ use crate::InputError;
 use nalgebra::{DMatrix, DVector};
 
 pub(crate) fn check_finite(matrix: &'static str, m: &DMatrix<f64>) -> Result<(), InputError> {
+    if m.as_slice().iter().all(|v| v.is_finite()) {
+        return Ok(());
+    }
+    // The first offending entry in row-major order, as the error names it.
     for i in 0..m.nrows() {
         for j in 0..m.ncols() {
             let value = m[(i, j)];

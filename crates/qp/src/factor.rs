@@ -105,57 +105,53 @@ impl Solver {
     pub(crate) fn factor_hessian(&mut self, h: &DMatrix<f64>) -> Result<(), InputError> {
         let n = self.n;
         check_finite("h", h)?;
-        let hmax = h.amax();
+        let hs = h.as_slice();
+        // max |hᵢⱼ| (as `amax`; no NaN after the check above), by plain comparisons.
+        let hmax = hs.iter().fold(0.0, |m: f64, x| if x.abs() > m { x.abs() } else { m });
         for i in 0..n {
             for j in 0..i {
-                if !((h[(i, j)] - h[(j, i)]).abs() <= 1e-10 * hmax) {
+                // h[(i, j)] and h[(j, i)], column-major.
+                if !((hs[j * n + i] - hs[i * n + j]).abs() <= 1e-10 * hmax) {
                     return Err(InputError::NotSymmetric { row: i, col: j });
                 }
             }
         }
-        // Cholesky by hand (left-looking, column-oriented), to name the failing pivot and reject
-        // a near-singular H.
-        let l = &mut self.l;
-        l.fill(0.0);
+        // Cholesky by hand (left-looking, column-oriented, on L's column-major storage), to name
+        // the failing pivot and reject a near-singular H.
+        let ls = self.l.as_mut_slice();
+        ls.fill(0.0);
         for j in 0..n {
             for i in j..n {
-                l[(i, j)] = 0.5 * (h[(i, j)] + h[(j, i)]);
+                ls[j * n + i] = 0.5 * (hs[j * n + i] + hs[i * n + j]);
             }
+            let (left, right) = ls.split_at_mut(j * n);
+            let col_j = &mut right[j..n];
             for k in 0..j {
-                let ljk = l[(j, k)];
+                let col_k = &left[k * n + j..(k + 1) * n];
+                let ljk = col_k[0];
                 if ljk != 0.0 {
-                    let (left, mut right) = l.columns_range_pair_mut(k, j);
-                    right.rows_mut(j, n - j).axpy(-ljk, &left.rows(j, n - j), 1.0);
+                    axpy(-ljk, col_k, col_j);
                 }
             }
-            let d = l[(j, j)];
+            let d = col_j[0];
             if !(d > 1e-14 * hmax.max(f64::MIN_POSITIVE)) {
                 return Err(InputError::NotPositiveDefinite { row: j });
             }
             let d = d.sqrt();
-            l[(j, j)] = d;
-            for i in j + 1..n {
-                l[(i, j)] /= d;
+            col_j[0] = d;
+            for x in &mut col_j[1..] {
+                *x /= d;
             }
         }
         if self.row_spans {
             self.copy_factor_rows();
         }
-        let mtot = self.me + self.mc;
-        // Bound columns L⁻¹eᵢ (zero above row i), column-oriented forward substitution.
-        for i in 0..n {
-            let k = mtot + i;
-            self.mt.column_mut(k).fill(0.0);
-            self.mt[(i, k)] = 1.0;
-            for j in i..n {
-                let x = self.mt[(j, k)] / self.l[(j, j)];
-                self.mt[(j, k)] = x;
-                if x != 0.0 && j + 1 < n {
-                    let mut col = self.mt.column_mut(k);
-                    col.rows_mut(j + 1, n - j - 1).axpy(-x, &self.l.column(j).rows(j + 1, n - j - 1), 1.0);
-                }
+        // Bound columns L⁻¹eᵢ: now, or in the row-span mode when an entry first needs them.
+        self.col_ready.fill(false);
+        if !self.row_spans {
+            for i in 0..n {
+                self.bound_column(i);
             }
-            self.row_norm2[k] = self.mt.column(k).rows(i, n - i).norm_squared();
         }
         Ok(())
     }
@@ -164,47 +160,105 @@ impl Solver {
     pub(crate) fn copy_factor_rows(&mut self) {
         let n = self.n;
         self.l_rows.resize(n * n, 0.0);
-        for i in 0..n {
-            for j in 0..n {
-                self.l_rows[i * n + j] = self.l[(i, j)];
+        let ls = self.l.as_slice();
+        for (i, row) in self.l_rows.chunks_exact_mut(n).enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                *x = ls[j * n + i];
             }
         }
     }
 
-    /// Columns of mt = L⁻¹ (row k)ᵀ for the rows of Aₑ and C. A sparse row is a combination of
-    /// the bound columns L⁻¹eⱼ (nnz·n flops); a dense one takes a forward substitution (n²/2).
-    pub(crate) fn load_rows(&mut self) -> Result<(), InputError> {
-        let (n, mtot) = (self.n, self.me + self.mc);
-        for k in 0..mtot {
-            let nnz = (0..n).filter(|&j| self.rows[(k, j)] != 0.0).count();
-            if 2 * nnz < n {
-                let (rows_part, bound_part) = self.mt.columns_range_pair_mut(k, mtot..mtot + n);
-                let mut col = rows_part;
-                col.fill(0.0);
-                for j in 0..n {
-                    let c = self.rows[(k, j)];
-                    if c != 0.0 {
-                        // L⁻¹eⱼ vanishes above row j.
-                        col.rows_mut(j, n - j).axpy(c, &bound_part.column(j).rows(j, n - j), 1.0);
-                    }
-                }
-            } else {
-                for j in 0..n {
-                    self.mt[(j, k)] = self.rows[(k, j)];
-                }
-                for i in 0..n {
-                    let x = self.mt[(i, k)] / self.l[(i, i)];
-                    self.mt[(i, k)] = x;
-                    if x != 0.0 {
-                        for r in i + 1..n {
-                            self.mt[(r, k)] -= x * self.l[(r, i)];
-                        }
-                    }
-                }
+    /// Column me + mc + i of `mt`, L⁻¹eᵢ (zero above row i), by column-oriented forward
+    /// substitution, and its squared norm.
+    fn bound_column(&mut self, i: usize) {
+        let n = self.n;
+        let k = self.me + self.mc + i;
+        let ls = self.l.as_slice();
+        let col = &mut self.mt.as_mut_slice()[k * n..(k + 1) * n];
+        col.fill(0.0);
+        col[i] = 1.0;
+        for j in i..n {
+            let x = col[j] / ls[j * n + j];
+            col[j] = x;
+            if x != 0.0 && j + 1 < n {
+                axpy(-x, &ls[j * n + j + 1..(j + 1) * n], &mut col[j + 1..]);
             }
-            self.row_norm2[k] = self.mt.column(k).norm_squared();
+        }
+        self.row_norm2[k] = self.mt.column(k).rows(i, n - i).norm_squared();
+        self.col_ready[k] = true;
+    }
+
+    /// Columns of mt = L⁻¹ (row k)ᵀ for the rows of Aₑ and C: all of them now, or in the
+    /// row-span mode, where the iteration takes the rows' values from the rows themselves, each
+    /// when it first enters the working set ([`Solver::ensure_column`]). A step that activates
+    /// three of a hundred rows then transforms three.
+    pub(crate) fn load_rows(&mut self) -> Result<(), InputError> {
+        let mtot = self.me + self.mc;
+        self.col_ready[..mtot].fill(false);
+        if !self.row_spans {
+            for k in 0..mtot {
+                self.row_column(k);
+            }
         }
         self.factor_valid = false;
         Ok(())
+    }
+
+    /// Column k of `mt` and its squared norm, unless they are up to date for the current L and
+    /// rows. Every working entry passes here before its column is read.
+    pub(crate) fn ensure_column(&mut self, k: usize) {
+        if self.col_ready[k] {
+            return;
+        }
+        let mtot = self.me + self.mc;
+        if k < mtot {
+            self.row_column(k);
+        } else {
+            self.bound_column(k - mtot);
+        }
+    }
+
+    /// Column k < me + mc of `mt`. A sparse row is a combination of the bound columns L⁻¹eⱼ
+    /// (nnz·n flops); a dense one takes a forward substitution (n²/2).
+    fn row_column(&mut self, k: usize) {
+        let (n, mtot) = (self.n, self.me + self.mc);
+        // Row k of the column-major [Aₑ; C] is rows[j·mtot + k], j = 0..n.
+        let nnz = (0..n).filter(|&j| self.rows.as_slice()[j * mtot + k] != 0.0).count();
+        if 2 * nnz < n {
+            for j in 0..n {
+                if self.rows.as_slice()[j * mtot + k] != 0.0 {
+                    self.ensure_column(mtot + j);
+                }
+            }
+            let (head, bound_part) = self.mt.as_mut_slice().split_at_mut(mtot * n);
+            let col = &mut head[k * n..(k + 1) * n];
+            col.fill(0.0);
+            let rows = self.rows.as_slice();
+            for j in 0..n {
+                let c = rows[j * mtot + k];
+                if c != 0.0 {
+                    // L⁻¹eⱼ vanishes above row j.
+                    axpy(c, &bound_part[j * n + j..(j + 1) * n], &mut col[j..]);
+                }
+            }
+        } else {
+            let ls = self.l.as_slice();
+            let rows = self.rows.as_slice();
+            let col = &mut self.mt.as_mut_slice()[k * n..(k + 1) * n];
+            for (j, x) in col.iter_mut().enumerate() {
+                *x = rows[j * mtot + k];
+            }
+            for i in 0..n {
+                let x = col[i] / ls[i * n + i];
+                col[i] = x;
+                if x != 0.0 {
+                    for (c, &lri) in col[i + 1..].iter_mut().zip(&ls[i * n + i + 1..(i + 1) * n]) {
+                        *c -= x * lri;
+                    }
+                }
+            }
+        }
+        self.row_norm2[k] = self.mt.column(k).norm_squared();
+        self.col_ready[k] = true;
     }
 }

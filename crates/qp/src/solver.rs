@@ -35,6 +35,9 @@ pub struct Solver {
     pub(crate) bounds_on: bool,
     /// ‖row k of M‖².
     pub(crate) row_norm2: Vec<f64>,
+    /// Column k of `mt` and `row_norm2[k]` are those of the current L and rows (in the row-span
+    /// mode they are formed when first needed).
+    pub(crate) col_ready: Vec<bool>,
     /// Per constraint k: lower / upper bound of M_k v (shifted by the unconstrained solution).
     pub(crate) lo: Vec<f64>,
     pub(crate) hi: Vec<f64>,
@@ -142,6 +145,7 @@ impl Solver {
             mt: DMatrix::zeros(n, mall),
             bounds_on: false,
             row_norm2: vec![0.0; mall],
+            col_ready: vec![false; mall],
             lo: vec![0.0; mall],
             hi: vec![0.0; mall],
             scale: vec![1.0; mall],
@@ -215,9 +219,13 @@ impl Solver {
     /// the dense rows of M = [Aₑ; C]L⁻ᵀ: each row's bound shift as aₖ·H⁻¹f, and with simple
     /// bounds each row's value as aₖ·(L⁻ᵀv), where L⁻ᵀv is solved for the bounds anyway. For rows
     /// with leading and trailing zeros (an MPC's prediction rows are triangular) this is about
-    /// half the work; the result is the same up to rounding (the sums are taken in another
-    /// order), so a caller whose results must stay bit-identical keeps the default. Kept through
-    /// [`Solver::update_constraints`] and [`Solver::update_hessian`]; allocates once, here.
+    /// half the work. The rows of M are then needed only for the working entries, so after
+    /// [`Solver::update_hessian`] or [`Solver::update_constraints`] each is formed when it first
+    /// enters the working set (O(n²) each) instead of all at once (O((mₑ + m + n)n²)): for a
+    /// Hessian that moves every step, the solve pays for the constraints it activates. The
+    /// result is the same up to rounding (the sums are taken in another order), so a caller
+    /// whose results must stay bit-identical keeps the default. Kept through the updates;
+    /// allocates once, here.
     pub fn use_row_spans(&mut self) {
         self.row_spans = true;
         self.copy_factor_rows();
@@ -229,10 +237,11 @@ impl Solver {
         let (n, mtot) = (self.n, self.me + self.mc);
         self.rows_rm.resize(mtot * n, 0.0);
         self.row_span.resize(mtot, (0, 0));
+        let rows = self.rows.as_slice();
         for k in 0..mtot {
             let row = &mut self.rows_rm[k * n..(k + 1) * n];
             for (j, r) in row.iter_mut().enumerate() {
-                *r = self.rows[(k, j)];
+                *r = rows[j * mtot + k];
             }
             let first = row.iter().position(|&r| r != 0.0).unwrap_or(0);
             let last = row.iter().rposition(|&r| r != 0.0).map_or(0, |i| i + 1);

@@ -33,10 +33,11 @@ impl Solver {
     }
 
     /// `mv` = Mv: a product for the general rows, one triangular solve (x + xw = L⁻ᵀv) for the
-    /// simple bounds; in the row-span mode with bounds, each row as a_k·(L⁻ᵀv) over its span.
+    /// simple bounds; in the row-span mode each row as a_k·(L⁻ᵀv) over its span, so that the
+    /// rows of M are needed only for the working entries.
     pub(crate) fn compute_mv(&mut self) {
         let (mg, n) = (self.me + self.mc, self.n);
-        if self.row_spans && self.bounds_on {
+        if self.row_spans {
             let (rows, t) = self.mv.as_mut_slice().split_at_mut(mg);
             let t = &mut t[..n];
             t.copy_from_slice(self.v.as_slice());
@@ -76,6 +77,7 @@ impl Solver {
     /// Computes row `p` of the LDLᵀ factor for working entry p (entries < p factorized).
     /// Returns the pivot (not stored if it is a dependency).
     pub(crate) fn factor_row(&mut self, p: usize, k: usize, s: f64) -> f64 {
+        self.ensure_column(k);
         let km = self.kmax + 1;
         for i in 0..p {
             let mut g = self.gram(self.w[i], self.sgn[i], k, s);

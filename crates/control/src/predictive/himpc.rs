@@ -607,7 +607,9 @@ impl Level {
         add_input_weight(&mut h, rows.r_weights[l], n, nh);
         let me = above * nh;
         let a_eq = DMatrix::zeros(me, nx);
-        let solver = Solver::new(&h, &a_eq, c, cfg.qp).map_err(qp_error)?;
+        let mut solver = Solver::new(&h, &a_eq, c, cfg.qp).map_err(qp_error)?;
+        // H moves every step: the rows of M are formed only for the constraints that enter.
+        solver.use_row_spans();
         let mb = cfg.tasks.bound_rows();
         let ns = 2 * n + mb;
         // The joint-limit rows are softened, the torque-rate rows after them never, the
@@ -616,7 +618,8 @@ impl Level {
         let (h_soft, c_soft) =
             soft_with_bounds(&h, c, n_vel, n_state, n, cfg.soft.weight, n_rows - mb * nh, mb);
         let a_eq_soft = DMatrix::zeros(me, nx + ns);
-        let soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
+        let mut soft_solver = Solver::new(&h_soft, &a_eq_soft, &c_soft, cfg.qp).map_err(qp_error)?;
+        soft_solver.use_row_spans();
         let mut f_soft = DVector::zeros(nx + ns);
         f_soft.rows_mut(nx, ns).fill(cfg.soft.penalty);
         let mut lb_soft = DVector::zeros(nx + ns);

@@ -66,7 +66,9 @@ impl Reduced {
         let rows = c.nrows() + n * nh;
         let c_r = DMatrix::zeros(rows, nv);
         let a_eq = DMatrix::zeros(0, nv);
-        let solver = Solver::new(h, &a_eq, &c_r, settings)?;
+        let mut solver = Solver::new(h, &a_eq, &c_r, settings)?;
+        // Z and with it H and the rows move every step: rows of M only for entering constraints.
+        solver.use_row_spans();
         let (mut nz, mut nz_at) = (Vec::new(), vec![0]);
         for k in 0..c.ncols() {
             nz.extend((0..dense_from).filter(|&r| c[(r, k)] != 0.0));
