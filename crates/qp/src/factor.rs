@@ -118,8 +118,8 @@ impl Solver {
         }
         // Cholesky by hand (left-looking, column-oriented, on L's column-major storage), to name
         // the failing pivot and reject a near-singular H.
+        // Only the lower triangle is written and read; the upper stays zero from `new`.
         let ls = self.l.as_mut_slice();
-        ls.fill(0.0);
         for j in 0..n {
             for i in j..n {
                 ls[j * n + i] = 0.5 * (hs[j * n + i] + hs[i * n + j]);
@@ -160,10 +160,11 @@ impl Solver {
     pub(crate) fn copy_factor_rows(&mut self) {
         let n = self.n;
         self.l_rows.resize(n * n, 0.0);
+        // The lower triangle (the solves read no more), column by column.
         let ls = self.l.as_slice();
-        for (i, row) in self.l_rows.chunks_exact_mut(n).enumerate() {
-            for (j, x) in row.iter_mut().enumerate() {
-                *x = ls[j * n + i];
+        for j in 0..n {
+            for (i, &lij) in ls[j * n + j..(j + 1) * n].iter().enumerate() {
+                self.l_rows[(j + i) * n + j] = lij;
             }
         }
     }
