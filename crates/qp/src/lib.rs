@@ -9,7 +9,9 @@
 //! # Method
 //!
 //! A dual active-set method of the Goldfarb–Idnani / DAQP family (Arnström, Bemporad & Axehill,
-//! 2022). [`Solver::new`] factorizes H = LLᵀ once (Cholesky) and forms M = [Aₑ; C]L⁻ᵀ; with
+//! 2022). [`Solver::new`] factorizes H = LLᵀ once (Cholesky) and forms M = [Aₑ; C]L⁻ᵀ (in the
+//! row-span mode of [`Solver::use_row_spans`], after an update, only the rows that enter the
+//! working set); with
 //! v = Lᵀx + L⁻¹f the problem becomes the least-distance problem min ½‖v‖² s.t. bounds on Mv.
 //! Starting from a dual-feasible λ (zero, or the previous active set with zero multipliers — the
 //! warm start), each iteration solves (M_W M_Wᵀ)λ* = −b_W on the working set W with an LDLᵀ

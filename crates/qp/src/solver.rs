@@ -185,8 +185,9 @@ impl Solver {
 
     /// Replaces H (same size, symmetric positive definite) and refactorizes; keeps Aₑ and C (their
     /// rows of M are recomputed) and the warm-start active set. For problems whose Hessian moves
-    /// with the state (task-space MPC: it depends on the Jacobians). O(n³ + (mₑ + m)n²), no
-    /// allocation.
+    /// with the state (task-space MPC: it depends on the Jacobians). O(n³ + (mₑ + m)n²), or in
+    /// the row-span mode ([`Solver::use_row_spans`]) O(n³) here and O(n²) in the solve for each
+    /// constraint that enters the working set; no allocation.
     pub fn update_hessian(&mut self, h: &DMatrix<f64>) -> Result<(), InputError> {
         check_dims("h", h.shape(), self.n, self.n)?;
         let result = self.factor_hessian(h).and_then(|()| self.load_rows());
