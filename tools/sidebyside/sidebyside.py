@@ -5,8 +5,9 @@ Run through tools/sidebyside/run.sh, which installs and builds what this needs a
 paths. Two parts:
 
 * QPs: `tdectl run SCENARIO --dump-qp` writes the QPs its controller solved; they are converted
-  to a flat text file and replayed by qp_bench (DAQP, qpOASES, proxsuite; hot and cold), each
-  solution checked against tdectl's; `tdectl bench` times tdectl's whole controller step over the
+  to a flat text file and replayed by qp_bench (DAQP, qpOASES, proxsuite; hot and cold; for HIMPC
+  also DAQP's hierarchical mode, the whole level chain in one call), each solution checked
+  against tdectl's; `tdectl bench` times tdectl's whole controller step over the
   same steps.
 * Dynamics: random states of iiwa14, Panda and UR5 are written to a file; pin_dynamics
   (Pinocchio, C++) and crates/model/examples/time_dynamics.rs (tdectl) evaluate RNEA, CRBA, ABA
@@ -148,7 +149,9 @@ def qp_part(args, out: Path) -> list[dict]:
         bench = json.loads(
             run([args.tdectl, "bench", scenario, *setargs, "--set", f"duration={steps * sample_time:.6f}", "--repeat", str(args.tdectl_repeat), "--json"])
         )
-        solvers = [json.loads(line) for line in run([args.qp_bench, seq, "--reps", str(args.reps)]).splitlines() if line.strip()]
+        # HIMPC: also DAQP's hierarchical mode, the whole level chain in one call (README.md)
+        hierarchy = ["--hierarchy", "1"] if "himpc" in label else []
+        solvers = [json.loads(line) for line in run([args.qp_bench, seq, "--reps", str(args.reps), *hierarchy]).splitlines() if line.strip()]
         seq.unlink()
         results.append({"case": label, "scenario": scenario, "set": sets, "run_status": run_status, "dumped_steps": steps, "dump": summary, "tdectl_bench": bench, "solvers": solvers})
     return results
@@ -306,8 +309,30 @@ def markdown(report: dict) -> str:
             t = b["step_time_us"]
             lines.append(f"| {c['case']} | {shape} | {b['steps']} | **tdectl** (whole controller step) | warm | {fmt(t['p50'])} | {fmt(t['p99'])} | {fmt(t['p999'])} | {fmt(t['max'])} | — | {b['status']} |")
             for s in c["solvers"]:
+                if "skipped" in s:
+                    lines.append(f"| | | | {s['solver']} | — | skipped: {s['skipped']} | | | | | |")
+                    continue
                 st = s["step_time_us"]
-                lines.append(f"| | | {s['steps']}×{s['reps']} | {s['solver']} | {s['mode']} | {fmt(st['p50'])} | {fmt(st['p99'])} | {fmt(st['p999'])} | {fmt(st['max'])} | {s['max_abs_dx']:.1e} | {s['failed']}/{s['qps']} |")
+                dx = f"{s['max_abs_dx']:.1e}"
+                if "himpc" in c["case"] and "per_qp" in s:  # per level: 1 / 2 / ...
+                    dx += " (" + " / ".join(f"{s['per_qp'][q['name']]['max_abs_dx']:.1e}" for q in qps) + ")"
+                failed = f"{s['failed']}/{s['qps']}"
+                if s.get("mismatched"):
+                    failed += f"; {s['mismatched']} off by > {s['mismatch_tol']:.0e}"
+                lines.append(f"| | | {s['steps']}×{s['reps']} | {s['solver']} | {s['mode']} | {fmt(st['p50'])} | {fmt(st['p99'])} | {fmt(st['p999'])} | {fmt(st['max'])} | {dx} | {failed} |")
+        lines.append("")
+        lines.append(
+            "max |Δx|: the largest entry of |x − x_tdectl| over the QPs that both solved; for HIMPC over all levels, then per level in brackets (level 1 / 2 / …). "
+            "failed: QPs the solver did not report solved; \"off by\": solved QPs with an entry of |Δx| above that."
+        )
+        for c in report["qp"]:
+            for s in c["solvers"]:
+                if s["solver"] == "daqp-hiqp" and s.get("mode") == "hot":
+                    ru = s["rows_us"]
+                    lines.append(
+                        f"daqp-hiqp on {c['case']}: one hierarchical QP of {s['variables']} variables ({s['levels']} copies of a level's) and {s['rows']} rows per step; "
+                        f"forming its least-squares rows (the Cholesky factors of each level's H/2, the SVDs of the levels' Aeq and a QR per level) took p50 {fmt(ru['p50'])} µs (p99 {fmt(ru['p99'])}) per step, not included in its times."
+                    )
         lines.append("")
         lines.append("What `tdectl run` said of each dumped run (the whole scenario; the dump and the timings cover its first steps):")
         lines.append("")
