@@ -407,14 +407,15 @@ struct ProxCold : Solver {
 //              to n, so that the sizes stay those of the first step).
 // Level 1 fixes U_1 = U*_1 (its least squares is strictly convex), and the cost level of U_i then
 // minimises HIMPC's cost of level i over U_i within its limits and Aeq_i U_i = Aeq_i U*_{i-1}:
-// the same problems, in one call. Why not simpler: with the limits of every copy in level 0,
+// the same problems, in one call (with the same solutions in exact arithmetic; what DAQP returns
+// does not always reach them, and those QPs are counted as mismatched). Why not simpler: with the limits of every copy in level 0,
 // DAQP froze limits of U_2, U_3 that were active with a (degenerate) nonzero multiplier at level
 // 1; with L_i uncompressed, its rows that (4.33g) makes dependent were not all recognised as such
 // (DAQP's relative test 1e-10) and fixed U_3's freedom. H = blockdiag(H_1 .. H_r), f = 0: only the
 // metric of DAQP's LDP, whose term the proximal iterations of each level remove; in it the rows
 // of L_i are orthonormal/sqrt(2), so DAQP's uniform slack weight (on normalised rows) weighs
 // them as the least squares above (with H = NULL the rows would need individual weights, and
-// were too badly scaled for DAQP's cycling test on rt4).
+// with them DAQP's least-distance problem cycled on rt4).
 //
 // The file's QPs must be the chain himpc_level1 .. himpc_level<r> (same n and C, meq growing) with
 // every level in every step; the rows are formed when the file is read (not timed; their time,
@@ -422,7 +423,7 @@ struct ProxCold : Solver {
 
 // Rank of Aeq_k: its singular values above this times the largest (DAQP's own test for an
 // eliminated row implied by the ones before it is 1e-10 relative, DAQP_HQ_DEPENDENT).
-static constexpr double DAQP_HQ_RANK_TOL = 1e-10;
+static constexpr double HIQP_RANK_TOL = 1e-10;
 
 struct Chain {
   int r = 0, nv = 0, nt = 0, mc = 0, ms = 0, mg = 0, m = 0;  // levels, variables per level, all; rows
@@ -517,7 +518,7 @@ static Chain make_chain(const Problem &pr) {
         Eigen::JacobiSVD<EMat> svd(aeq, Eigen::ComputeFullV);
         const auto &sv = svd.singularValues();
         int rank = 0;
-        for (int i = 0; i < sv.size(); ++i) rank += sv[i] > 0 && sv[i] > DAQP_HQ_RANK_TOL * sv[0];
+        for (int i = 0; i < sv.size(); ++i) rank += sv[i] > 0 && sv[i] > HIQP_RANK_TOL * sv[0];
         p = nv - rank;
         EMat z = svd.matrixV().rightCols(p);
         Eigen::HouseholderQR<EMat> qr(lk * z);
