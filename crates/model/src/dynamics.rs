@@ -7,8 +7,8 @@
 use crate::data::Data;
 use crate::error::{check_data, check_vector, ModelError, Result};
 use crate::kinematics::{fk_unchecked, joint_placement};
-use crate::model::Model;
-use crate::spatial::{Force, Motion, Placement};
+use crate::model::{Joint, Model};
+use crate::spatial::{Force, Inertia, Motion, Placement, Vec3};
 use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
 
 /// Recursive Newton–Euler: τ = RNEA(q, q̇, q̈), `None` meaning zero. Writes `data.tau`.
@@ -115,12 +115,12 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
     for i in 0..model.nv() {
         let ji = &model.joints()[i];
         // Force needed to accelerate subtree i by S_i, carried up the ancestors.
-        let mut f = data.ycrb[i].apply(&ji.subspace);
-        data.m[(i, i)] = ji.subspace.dot(&f) + ji.armature;
+        let mut f = inertia_times_subspace(&data.ycrb[i], ji);
+        data.m[(i, i)] = subspace_dot(ji, &f) + ji.armature;
         let mut k = i;
         while let Some(p) = model.joints()[k].parent {
             f = data.li_m_i[k].act_force(&f);
-            let mpi = model.joints()[p].subspace.dot(&f);
+            let mpi = subspace_dot(&model.joints()[p], &f);
             data.m[(p, i)] = mpi;
             data.m[(i, p)] = mpi;
             k = p;
@@ -213,23 +213,19 @@ pub fn aba<'d>(
         let x = joint_placement(j, q[i]);
         data.li_m_i[i] = x;
         let vp = j.parent.map_or(Motion::zero(), |p| data.v[p]);
-        let vj = Motion { linear: j.subspace.linear * v[i], angular: j.subspace.angular * v[i] };
-        let vi = x.inverse_act_motion(&vp).add_scaled(&vj, 1.0);
+        let (vi, c) = add_joint_velocity(j, x.inverse_act_motion(&vp), v[i]);
         data.v[i] = vi;
-        data.cc[i] = vi.cross_motion(&vj);
+        data.cc[i] = c;
         let inertia = model.body_inertia(i);
         data.ia[i] = *model.body_inertia_matrix(i);
         data.pa[i] = vi.cross_force(&inertia.apply(&vi)).to_vector();
     }
     for &i in model.topological_order().iter().rev() {
         let j = &model.joints()[i];
-        let s = j.subspace.to_vector();
-        let u = data.ia[i] * s;
-        let d = s.dot(&u) + j.armature;
+        let (u, d, uu) = articulated_projections(j, &data.ia[i], &data.pa[i], tau[i]);
         if d.is_nan() || d <= 0.0 {
             return Err(ModelError::SingularInertia { joint: j.name.clone(), pivot: d });
         }
-        let uu = tau[i] - s.dot(&data.pa[i]);
         data.u[i] = u;
         data.d[i] = d;
         data.uu[i] = uu;
@@ -255,9 +251,87 @@ pub fn aba<'d>(
         let a1 = data.li_m_i[i].inverse_act_motion(&ap).add_scaled(&data.cc[i], 1.0);
         let qdd = (data.uu[i] - data.u[i].dot(&a1.to_vector())) / data.d[i];
         data.ddq[i] = qdd;
-        data.a[i] = a1.add_scaled(&j.subspace, qdd);
+        data.a[i] = add_subspace(j, a1, qdd);
     }
     Ok(&data.ddq)
+}
+
+// The coordinate-axis fast paths: for a revolute joint about ±e_k, S = ±(0, e_k) and every
+// product with S has one nonzero term, the others being exact zeros; each helper computes that
+// term as the general product does, so both paths give the same numbers.
+
+/// Sᵀf.
+#[inline]
+fn subspace_dot(j: &Joint, f: &Force) -> f64 {
+    match j.unit_axis {
+        Some((k, sign)) => sign * f.angular[k],
+        None => j.subspace.dot(f),
+    }
+}
+
+/// m + S·x.
+#[inline]
+fn add_subspace(j: &Joint, mut m: Motion, x: f64) -> Motion {
+    match j.unit_axis {
+        Some((k, sign)) => {
+            m.angular[k] += sign * x;
+            m
+        }
+        None => m.add_scaled(&j.subspace, x),
+    }
+}
+
+/// Y·S of a rigid-body inertia Y = (m, h, I): about ±e_k, (−h × ±e_k, ±I e_k).
+#[inline]
+fn inertia_times_subspace(y: &Inertia, j: &Joint) -> Force {
+    let Some((k, sign)) = j.unit_axis else { return y.apply(&j.subspace) };
+    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    let h = &y.first_moment;
+    let mut linear = Vec3::zeros();
+    linear[a] = -(h[b] * sign);
+    linear[b] = h[a] * sign;
+    Force { linear, angular: y.rotational.column(k) * sign }
+}
+
+/// The twist vᵢ = v + S q̇ from the parent's twist v carried into the body, and the velocity
+/// product vᵢ × S q̇.
+#[inline]
+fn add_joint_velocity(j: &Joint, v: Motion, qd: f64) -> (Motion, Motion) {
+    let Some((k, sign)) = j.unit_axis else {
+        let vj = Motion { linear: j.subspace.linear * qd, angular: j.subspace.angular * qd };
+        let vi = v.add_scaled(&vj, 1.0);
+        return (vi, vi.cross_motion(&vj));
+    };
+    let w = sign * qd;
+    let mut vi = v;
+    vi.angular[k] += w;
+    // x × w e_k has components x_b w and −x_a w along e_a and e_b ((k, a, b) cyclic).
+    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    let cross = |x: &Vec3| {
+        let mut out = Vec3::zeros();
+        out[a] = x[b] * w;
+        out[b] = -(x[a] * w);
+        out
+    };
+    (vi, Motion { linear: cross(&vi.linear), angular: cross(&vi.angular) })
+}
+
+/// ABA's U = IA·S, D = SᵀU + armature and u = τ − Sᵀp of one joint: about ±e_k, U is a signed
+/// column of IA, D and u one entry each.
+#[inline]
+fn articulated_projections(
+    j: &Joint,
+    ia: &Matrix6<f64>,
+    pa: &Vector6<f64>,
+    tau: f64,
+) -> (Vector6<f64>, f64, f64) {
+    let Some((k, sign)) = j.unit_axis else {
+        let s = j.subspace.to_vector();
+        let u = ia * s;
+        return (u, s.dot(&u) + j.armature, tau - s.dot(pa));
+    };
+    let u = ia.column(3 + k) * sign;
+    (u, sign * u[3 + k] + j.armature, tau - sign * pa[3 + k])
 }
 
 #[inline]
@@ -300,4 +374,63 @@ pub fn potential_energy(model: &Model, data: &mut Data, q: &[f64]) -> Result<f64
         e -= g.dot(&h);
     }
     Ok(e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic sequence in [−1, 1).
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    fn models() -> Vec<(String, Model)> {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+        let mut out: Vec<(String, Model)> =
+            crate::robots::BUILTIN.iter().map(|n| (n.to_string(), crate::robots::load(n).unwrap())).collect();
+        for path in ["robots/panda.urdf", "robots/ur5.urdf", "crates/model/tests/data/tree.urdf"] {
+            out.push((path.to_string(), Model::from_urdf_file(format!("{root}/{path}")).unwrap()));
+        }
+        out
+    }
+
+    fn bits(x: &[f64]) -> Vec<u64> {
+        x.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// The coordinate-axis fast paths change no bit of any result.
+    #[test]
+    fn unit_axis_paths_are_bit_identical_to_the_general_ones() {
+        for (name, fast) in models() {
+            let general = fast.without_unit_axes();
+            assert!(fast.joints().iter().any(|j| j.unit_axis.is_some()), "{name}");
+            let n = fast.nv();
+            let (mut df, mut dg) = (Data::new(&fast), Data::new(&general));
+            let mut rng = Lcg(7);
+            for _ in 0..500 {
+                let q: Vec<f64> = (0..n).map(|_| 3.0 * rng.next()).collect();
+                let v: Vec<f64> = (0..n).map(|_| 2.0 * rng.next()).collect();
+                let a: Vec<f64> = (0..n).map(|_| 10.0 * rng.next()).collect();
+                let tf = rnea(&fast, &mut df, &q, &v, &a).unwrap().clone();
+                let tg = rnea(&general, &mut dg, &q, &v, &a).unwrap();
+                assert_eq!(bits(tf.as_slice()), bits(tg.as_slice()), "{name}: rnea");
+                // The placements' structural zeros may differ in sign (0·s against −0·s), nothing else.
+                for (pf, pg) in df.li_m_i.iter().zip(&dg.li_m_i) {
+                    assert_eq!(pf.rotation, pg.rotation, "{name}: placement");
+                }
+                let mf = crba(&fast, &mut df, &q).unwrap().clone();
+                let mg = crba(&general, &mut dg, &q).unwrap();
+                assert_eq!(bits(mf.as_slice()), bits(mg.as_slice()), "{name}: crba");
+                let ddf = aba(&fast, &mut df, &q, &v, &a).unwrap().clone();
+                let ddg = aba(&general, &mut dg, &q, &v, &a).unwrap();
+                assert_eq!(bits(ddf.as_slice()), bits(ddg.as_slice()), "{name}: aba");
+            }
+        }
+    }
 }

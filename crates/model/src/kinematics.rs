@@ -6,17 +6,21 @@
 use crate::data::Data;
 use crate::error::{check_data, check_vector, Result};
 use crate::model::{FrameId, Joint, JointKind, Model};
-use crate::spatial::{axis_angle, Mat3, Motion, Placement, Vec3};
+use crate::spatial::{axis_angle, Mat3, Motion, Placement};
 use nalgebra::{Matrix6xX, Vector6};
 
 /// Placement of a joint's body in its parent body at joint coordinate `q`.
 #[inline]
 pub(crate) fn joint_placement(joint: &Joint, q: f64) -> Placement {
+    if let Some((k, sign)) = joint.unit_axis {
+        return match k {
+            0 => revolute_about_unit_axis::<0, 1, 2>(&joint.placement, sign, q),
+            1 => revolute_about_unit_axis::<1, 2, 0>(&joint.placement, sign, q),
+            _ => revolute_about_unit_axis::<2, 0, 1>(&joint.placement, sign, q),
+        };
+    }
     let motion = match joint.kind {
         JointKind::Revolute | JointKind::Continuous => {
-            if let Some(k) = unit_axis(&joint.axis) {
-                return revolute_about_unit_axis(&joint.placement, k, joint.axis[k], q);
-            }
             Placement { rotation: axis_angle(&joint.axis, q), translation: Default::default() }
         }
         JointKind::Prismatic => Placement { rotation: Mat3::identity(), translation: joint.axis * q },
@@ -24,40 +28,27 @@ pub(crate) fn joint_placement(joint: &Joint, q: f64) -> Placement {
     joint.placement.compose(&motion)
 }
 
-/// The index k of the coordinate axis ±e_k that `axis` is exactly, or `None`.
+/// `placement` composed with the rotation by `q` about ±e_K (`sign` = ±1; (K, A, B) cyclic), most
+/// URDF joints: two columns of the fixed rotation mix, the third is scaled by the rotation's
+/// diagonal entry, the translation stays. Every entry is the one [`axis_angle`] and the general
+/// product give (their other terms are exact zeros), so this changes no result, only the work.
 #[inline]
-fn unit_axis(axis: &Vec3) -> Option<usize> {
-    let (x, y, z) = (axis.x, axis.y, axis.z);
-    if y == 0.0 && z == 0.0 && x.abs() == 1.0 {
-        Some(0)
-    } else if x == 0.0 && z == 0.0 && y.abs() == 1.0 {
-        Some(1)
-    } else if x == 0.0 && y == 0.0 && z.abs() == 1.0 {
-        Some(2)
-    } else {
-        None
-    }
-}
-
-/// `placement` composed with the rotation by `q` about ±e_k (`sign` = ±1), most URDF joints: two
-/// columns of the fixed rotation mix, the third is scaled by the rotation's diagonal entry, the
-/// translation stays. Every entry is the one [`axis_angle`] and the general product give (their
-/// other terms are exact zeros), so this changes no result, only the work.
-#[inline]
-fn revolute_about_unit_axis(placement: &Placement, k: usize, sign: f64, q: f64) -> Placement {
+fn revolute_about_unit_axis<const K: usize, const A: usize, const B: usize>(
+    placement: &Placement,
+    sign: f64,
+    q: f64,
+) -> Placement {
     let (s, c) = q.sin_cos();
     let s = s * sign;
     // axis_angle's entry along the axis, c + (1 − c)·1, as it computes it.
     let d = c + (1.0 - c);
-    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
     let r0 = &placement.rotation;
-    let mut r = *r0;
-    for i in 0..3 {
-        // The rotation about e_k takes e_a to c e_a + s e_b and e_b to −s e_a + c e_b.
-        r[(i, a)] = r0[(i, a)] * c + r0[(i, b)] * s;
-        r[(i, b)] = r0[(i, a)] * -s + r0[(i, b)] * c;
-        r[(i, k)] = r0[(i, k)] * d;
-    }
+    let (ca, cb) = (r0.column(A), r0.column(B));
+    let mut r = Mat3::zeros();
+    // The rotation about e_K takes e_A to c e_A + s e_B and e_B to −s e_A + c e_B.
+    r.set_column(A, &(ca * c + cb * s));
+    r.set_column(B, &(ca * -s + cb * c));
+    r.set_column(K, &(r0.column(K) * d));
     Placement { rotation: r, translation: placement.translation }
 }
 

@@ -50,6 +50,9 @@ pub struct Joint {
     pub axis: Vec3,
     /// Motion subspace S in the body frame.
     pub subspace: Motion,
+    /// `Some((k, ±1))` for a revolute joint about ±e_k of its body frame (most URDF joints): S is
+    /// then a signed unit vector, and the algorithms select a component instead of a dot product.
+    pub(crate) unit_axis: Option<(usize, f64)>,
     /// Inertia of the body (with fixed-joint children merged) from the URDF, body frame.
     pub urdf_inertia: Inertia,
     /// Reflected rotor inertia added to M(q)'s diagonal, kg·m² (or kg).
@@ -299,6 +302,17 @@ impl Model {
     /// Joint names in q order.
     pub fn joint_names(&self) -> impl Iterator<Item = &str> {
         self.joints.iter().map(|j| j.name.as_str())
+    }
+
+    /// The same model with every joint on the general path of the algorithms (S's dot products
+    /// in full), to check the coordinate-axis fast paths against.
+    #[cfg(test)]
+    pub(crate) fn without_unit_axes(&self) -> Model {
+        let mut m = self.clone();
+        for j in &mut m.joints {
+            j.unit_axis = None;
+        }
+        m
     }
 
     /// Bodies in an order where every parent comes before its children.
@@ -684,6 +698,10 @@ fn movable_joint(j: &urdf::UrdfJoint, parent: Option<usize>, placement: Placemen
         JointKind::Prismatic => Motion { linear: j.axis, angular: Vec3::zeros() },
         _ => Motion { linear: Vec3::zeros(), angular: j.axis },
     };
+    let unit_axis = match kind {
+        JointKind::Prismatic => None,
+        _ => coordinate_axis(&j.axis).map(|k| (k, j.axis[k])),
+    };
     Joint {
         name: j.name.clone(),
         kind,
@@ -691,6 +709,7 @@ fn movable_joint(j: &urdf::UrdfJoint, parent: Option<usize>, placement: Placemen
         placement,
         axis: j.axis,
         subspace,
+        unit_axis,
         urdf_inertia: Inertia::zero(),
         armature: 0.0,
         limits: JointLimits {
@@ -701,6 +720,20 @@ fn movable_joint(j: &urdf::UrdfJoint, parent: Option<usize>, placement: Placemen
         },
         damping: j.damping,
         friction: j.friction,
+    }
+}
+
+/// The index k of the coordinate axis ±e_k that `axis` is exactly, or `None`.
+fn coordinate_axis(axis: &Vec3) -> Option<usize> {
+    let (x, y, z) = (axis.x, axis.y, axis.z);
+    if y == 0.0 && z == 0.0 && x.abs() == 1.0 {
+        Some(0)
+    } else if x == 0.0 && z == 0.0 && y.abs() == 1.0 {
+        Some(1)
+    } else if x == 0.0 && y == 0.0 && z.abs() == 1.0 {
+        Some(2)
+    } else {
+        None
     }
 }
 
