@@ -36,6 +36,8 @@ pub struct Data {
     pub jacobian: Matrix6xX<f64>,
     // ABA workspace.
     pub(crate) ia: Vec<Matrix6<f64>>,
+    /// Whether `ia[i]` holds this call's articulated inertia (else it is the body's rigid one).
+    pub(crate) ia_written: Vec<bool>,
     pub(crate) pa: Vec<Vector6<f64>>,
     pub(crate) u: Vec<Vector6<f64>>,
     pub(crate) d: Vec<f64>,
@@ -68,6 +70,7 @@ impl Data {
             c: DMatrix::zeros(n, n),
             jacobian: Matrix6xX::zeros(n),
             ia: vec![Matrix6::zeros(); n],
+            ia_written: vec![false; n],
             pa: vec![Vector6::zeros(); n],
             u: vec![Vector6::zeros(); n],
             d: vec![0.0; n],

@@ -217,12 +217,16 @@ pub fn aba<'d>(
         data.v[i] = vi;
         data.cc[i] = c;
         let inertia = model.body_inertia(i);
-        data.ia[i] = *model.body_inertia_matrix(i);
+        data.ia_written[i] = false;
         data.pa[i] = vi.cross_force(&inertia.apply(&vi)).to_vector();
     }
+    // Each articulated inertia IA starts as the body's rigid one: a leaf's is read from the
+    // model, a parent's written by its first child as rigid + contribution (the sum that adding
+    // into a copy gives), with no copy of 6×6 per body.
     for &i in model.topological_order().iter().rev() {
         let j = &model.joints()[i];
-        let (u, d, uu) = articulated_projections(j, &data.ia[i], &data.pa[i], tau[i]);
+        let ia_i = if data.ia_written[i] { &data.ia[i] } else { model.body_inertia_matrix(i) };
+        let (u, d, uu) = articulated_projections(j, ia_i, &data.pa[i], tau[i]);
         if d.is_nan() || d <= 0.0 {
             return Err(ModelError::SingularInertia { joint: j.name.clone(), pivot: d });
         }
@@ -232,11 +236,16 @@ pub fn aba<'d>(
         if let Some(p) = j.parent {
             // IAᵃ = IA − u uᵀ/d (one division a row, not one an entry).
             let ud = u / d;
-            let ia: Matrix6<f64> = data.ia[i] - u * ud.transpose();
+            let ia: Matrix6<f64> = ia_i - u * ud.transpose();
             let c = data.cc[i].to_vector();
             let pa = data.pa[i] + ia * c + u * (uu / d);
             let x = &data.li_m_i[i];
-            x.add_act_symmetric6(&ia, &mut data.ia[p]);
+            if data.ia_written[p] {
+                x.add_act_symmetric6(&ia, &mut data.ia[p]);
+            } else {
+                x.act_symmetric6_onto(&ia, model.body_inertia_matrix(p), &mut data.ia[p]);
+                data.ia_written[p] = true;
+            }
             let fp = x.act_force(&force_from(&pa));
             data.pa[p] += fp.to_vector();
         }
@@ -264,7 +273,7 @@ pub fn aba<'d>(
 #[inline]
 fn subspace_dot(j: &Joint, f: &Force) -> f64 {
     match j.unit_axis {
-        Some((k, sign)) => sign * f.angular[k],
+        Some((axis, sign)) => sign * f.angular[axis.index()],
         None => j.subspace.dot(f),
     }
 }
@@ -273,8 +282,8 @@ fn subspace_dot(j: &Joint, f: &Force) -> f64 {
 #[inline]
 fn add_subspace(j: &Joint, mut m: Motion, x: f64) -> Motion {
     match j.unit_axis {
-        Some((k, sign)) => {
-            m.angular[k] += sign * x;
+        Some((axis, sign)) => {
+            m.angular[axis.index()] += sign * x;
             m
         }
         None => m.add_scaled(&j.subspace, x),
@@ -284,8 +293,8 @@ fn add_subspace(j: &Joint, mut m: Motion, x: f64) -> Motion {
 /// Y·S of a rigid-body inertia Y = (m, h, I): about ±e_k, (−h × ±e_k, ±I e_k).
 #[inline]
 fn inertia_times_subspace(y: &Inertia, j: &Joint) -> Force {
-    let Some((k, sign)) = j.unit_axis else { return y.apply(&j.subspace) };
-    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    let Some((axis, sign)) = j.unit_axis else { return y.apply(&j.subspace) };
+    let (k, a, b) = axis.cyclic();
     let h = &y.first_moment;
     let mut linear = Vec3::zeros();
     linear[a] = -(h[b] * sign);
@@ -297,16 +306,16 @@ fn inertia_times_subspace(y: &Inertia, j: &Joint) -> Force {
 /// product vᵢ × S q̇.
 #[inline]
 fn add_joint_velocity(j: &Joint, v: Motion, qd: f64) -> (Motion, Motion) {
-    let Some((k, sign)) = j.unit_axis else {
+    let Some((axis, sign)) = j.unit_axis else {
         let vj = Motion { linear: j.subspace.linear * qd, angular: j.subspace.angular * qd };
         let vi = v.add_scaled(&vj, 1.0);
         return (vi, vi.cross_motion(&vj));
     };
+    let (k, a, b) = axis.cyclic();
     let w = sign * qd;
     let mut vi = v;
     vi.angular[k] += w;
-    // x × w e_k has components x_b w and −x_a w along e_a and e_b ((k, a, b) cyclic).
-    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    // x × w e_k has components x_b w and −x_a w along e_a and e_b.
     let cross = |x: &Vec3| {
         let mut out = Vec3::zeros();
         out[a] = x[b] * w;
@@ -325,11 +334,12 @@ fn articulated_projections(
     pa: &Vector6<f64>,
     tau: f64,
 ) -> (Vector6<f64>, f64, f64) {
-    let Some((k, sign)) = j.unit_axis else {
+    let Some((axis, sign)) = j.unit_axis else {
         let s = j.subspace.to_vector();
         let u = ia * s;
         return (u, s.dot(&u) + j.armature, tau - s.dot(pa));
     };
+    let k = axis.index();
     let u = ia.column(3 + k) * sign;
     (u, sign * u[3 + k] + j.armature, tau - sign * pa[3 + k])
 }

@@ -5,18 +5,18 @@
 
 use crate::data::Data;
 use crate::error::{check_data, check_vector, Result};
-use crate::model::{FrameId, Joint, JointKind, Model};
+use crate::model::{Axis, FrameId, Joint, JointKind, Model};
 use crate::spatial::{axis_angle, Mat3, Motion, Placement};
 use nalgebra::{Matrix6xX, Vector6};
 
 /// Placement of a joint's body in its parent body at joint coordinate `q`.
 #[inline]
 pub(crate) fn joint_placement(joint: &Joint, q: f64) -> Placement {
-    if let Some((k, sign)) = joint.unit_axis {
-        return match k {
-            0 => revolute_about_unit_axis::<0, 1, 2>(&joint.placement, sign, q),
-            1 => revolute_about_unit_axis::<1, 2, 0>(&joint.placement, sign, q),
-            _ => revolute_about_unit_axis::<2, 0, 1>(&joint.placement, sign, q),
+    if let Some((axis, sign)) = joint.unit_axis {
+        return match axis {
+            Axis::X => revolute_about_unit_axis::<0, 1, 2>(&joint.placement, sign, q),
+            Axis::Y => revolute_about_unit_axis::<1, 2, 0>(&joint.placement, sign, q),
+            Axis::Z => revolute_about_unit_axis::<2, 0, 1>(&joint.placement, sign, q),
         };
     }
     let motion = match joint.kind {

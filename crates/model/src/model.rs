@@ -50,9 +50,10 @@ pub struct Joint {
     pub axis: Vec3,
     /// Motion subspace S in the body frame.
     pub subspace: Motion,
-    /// `Some((k, ±1))` for a revolute joint about ±e_k of its body frame (most URDF joints): S is
-    /// then a signed unit vector, and the algorithms select a component instead of a dot product.
-    pub(crate) unit_axis: Option<(usize, f64)>,
+    /// `Some((e_k, ±1))` for a revolute joint about ±e_k of its body frame (most URDF joints): S
+    /// is then a signed unit vector, and the algorithms select a component instead of a dot
+    /// product.
+    pub(crate) unit_axis: Option<(Axis, f64)>,
     /// Inertia of the body (with fixed-joint children merged) from the URDF, body frame.
     pub urdf_inertia: Inertia,
     /// Reflected rotor inertia added to M(q)'s diagonal, kg·m² (or kg).
@@ -63,6 +64,32 @@ pub struct Joint {
     pub damping: f64,
     /// Coulomb friction from `<dynamics friction>` (used by the simulator only).
     pub friction: f64,
+}
+
+/// A coordinate axis e_k of a body frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    /// k.
+    #[inline]
+    pub(crate) fn index(self) -> usize {
+        self as usize
+    }
+
+    /// (k, a, b), cyclic: e_k × e_a = e_b.
+    #[inline]
+    pub(crate) fn cyclic(self) -> (usize, usize, usize) {
+        match self {
+            Axis::X => (0, 1, 2),
+            Axis::Y => (1, 2, 0),
+            Axis::Z => (2, 0, 1),
+        }
+    }
 }
 
 /// Index of a frame in [`Model::frames`].
@@ -700,7 +727,7 @@ fn movable_joint(j: &urdf::UrdfJoint, parent: Option<usize>, placement: Placemen
     };
     let unit_axis = match kind {
         JointKind::Prismatic => None,
-        _ => coordinate_axis(&j.axis).map(|k| (k, j.axis[k])),
+        _ => coordinate_axis(&j.axis),
     };
     Joint {
         name: j.name.clone(),
@@ -723,15 +750,15 @@ fn movable_joint(j: &urdf::UrdfJoint, parent: Option<usize>, placement: Placemen
     }
 }
 
-/// The index k of the coordinate axis ±e_k that `axis` is exactly, or `None`.
-fn coordinate_axis(axis: &Vec3) -> Option<usize> {
+/// The coordinate axis ±e_k that `axis` is exactly, with its sign, or `None`.
+fn coordinate_axis(axis: &Vec3) -> Option<(Axis, f64)> {
     let (x, y, z) = (axis.x, axis.y, axis.z);
     if y == 0.0 && z == 0.0 && x.abs() == 1.0 {
-        Some(0)
+        Some((Axis::X, x))
     } else if x == 0.0 && z == 0.0 && y.abs() == 1.0 {
-        Some(1)
+        Some((Axis::Y, y))
     } else if x == 0.0 && y == 0.0 && z.abs() == 1.0 {
-        Some(2)
+        Some((Axis::Z, z))
     } else {
         None
     }

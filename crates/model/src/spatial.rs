@@ -202,11 +202,18 @@ impl Placement {
     }
 
     /// `out += Xᵀ·A·X` for a symmetric 6×6 `A` given in the child frame ([`Self::act_symmetric6`]
-    /// added into the parent's articulated inertia): the same blocks, written out so that each
-    /// symmetric block is formed once (its upper triangle) and the skew products P·M take six
-    /// products a column, with no temporaries of 6×6. The inner loop of ABA.
+    /// added into the parent's articulated inertia).
     #[inline]
     pub fn add_act_symmetric6(&self, a: &Matrix6<f64>, out: &mut Matrix6<f64>) {
+        let base = *out;
+        self.act_symmetric6_onto(a, &base, out);
+    }
+
+    /// `out = base + Xᵀ·A·X` for a symmetric 6×6 `A` given in the child frame: the blocks written
+    /// out so that each symmetric block is formed once (its upper triangle) and the skew products
+    /// P·M take six products a column, with no temporaries of 6×6. The inner loop of ABA.
+    #[inline]
+    pub fn act_symmetric6_onto(&self, a: &Matrix6<f64>, base: &Matrix6<f64>, out: &mut Matrix6<f64>) {
         let r = &self.rotation;
         let block = |i0: usize, j0: usize| -> [[f64; 3]; 3] {
             std::array::from_fn(|i| std::array::from_fn(|j| a[(i0 + i, j0 + j)]))
@@ -225,23 +232,23 @@ impl Placement {
         };
         for i in 0..3 {
             for j in 0..3 {
-                out[(i, j)] += a1[i][j];
+                out[(i, j)] = base[(i, j)] + a1[i][j];
                 // B' − A'P = B' + (P A')ᵀ.
                 let tr = b1[i][j] + pa[j][i];
-                out[(i, j + 3)] += tr;
-                out[(j + 3, i)] += tr;
-                out[(i + 3, j + 3)] += c1[i][j] + pb[i][j] + pb[j][i] - pap(i, j);
+                out[(i, j + 3)] = base[(i, j + 3)] + tr;
+                out[(j + 3, i)] = base[(j + 3, i)] + tr;
+                out[(i + 3, j + 3)] = base[(i + 3, j + 3)] + (c1[i][j] + pb[i][j] + pb[j][i] - pap(i, j));
             }
         }
     }
 
     /// `Xᵀ·A·X` for a symmetric 6×6 `A` given in the child frame, with `X` the parent → child
     /// motion map: the articulated-body inertia `A` expressed in the parent frame
-    /// ([`Self::add_act_symmetric6`] into zeros).
+    /// ([`Self::act_symmetric6_onto`] zeros).
     #[inline]
     pub fn act_symmetric6(&self, a: &Matrix6<f64>) -> Matrix6<f64> {
         let mut out = Matrix6::zeros();
-        self.add_act_symmetric6(a, &mut out);
+        self.act_symmetric6_onto(a, &Matrix6::zeros(), &mut out);
         out
     }
 }
