@@ -58,13 +58,16 @@ impl Friction {
     /// Friction torque of joint `i` at velocity `v`.
     #[inline]
     pub fn torque(&self, i: usize, v: f64) -> f64 {
-        let s = (v / self.coulomb_velocity).tanh();
         let stribeck = if self.stribeck[i] != 0.0 {
             self.stribeck[i] * (-(v / self.stribeck_velocity).powi(2)).exp()
         } else {
             0.0
         };
-        self.viscous[i] * v + (self.coulomb[i] + stribeck) * s
+        let level = self.coulomb[i] + stribeck;
+        // A zero level times tanh(v/v_c) is a zero of v's sign, as times signum(v): no tanh for
+        // joints without Coulomb friction.
+        let s = if level == 0.0 { v.signum() } else { (v / self.coulomb_velocity).tanh() };
+        self.viscous[i] * v + level * s
     }
 
     fn check(&self, n: usize) -> SimResult<()> {
@@ -573,44 +576,29 @@ impl Plant {
     fn rk4(&mut self, h: f64) -> SimResult<()> {
         const STAGE: [f64; 3] = [0.5, 0.5, 1.0];
         let ripple = self.settings.actuator.has_ripple();
-        self.stage_q.copy_from(&self.q);
-        self.stage_v.copy_from(&self.v);
+        let Plant { model, data, settings, time, q, v, tau, external, stage_q, stage_v, kq, kv, net, .. } =
+            self;
+        stage_q.copy_from(q);
+        stage_v.copy_from(v);
         for k in 0..4 {
             if k > 0 {
                 let c = STAGE[k - 1] * h;
-                // stage = x + c·k_{k−1}
-                for i in 0..self.q.len() {
-                    self.stage_q[i] = self.q[i] + c * self.kq[k - 1][i];
-                    self.stage_v[i] = self.v[i] + c * self.kv[k - 1][i];
-                }
+                stage_from(stage_q, q, c, &kq[k - 1]);
+                stage_from(stage_v, v, c, &kv[k - 1]);
             }
-            self.kq[k].copy_from(&self.stage_v);
-            for i in 0..self.q.len() {
-                let motor = if ripple {
-                    self.tau[i] + self.settings.actuator.ripple(i, self.stage_q[i])
-                } else {
-                    self.tau[i]
-                };
-                self.net[i] = motor + self.external[i] - self.settings.friction.torque(i, self.stage_v[i]);
+            kq[k].copy_from(stage_v);
+            let stage = stage_q.as_slice().iter().zip(stage_v.as_slice());
+            for (i, (net, (&sq, &sv))) in net.as_mut_slice().iter_mut().zip(stage).enumerate() {
+                let motor = if ripple { tau[i] + settings.actuator.ripple(i, sq) } else { tau[i] };
+                *net = motor + external[i] - settings.friction.torque(i, sv);
             }
-            let a = aba(
-                &self.model,
-                &mut self.data,
-                self.stage_q.as_slice(),
-                self.stage_v.as_slice(),
-                self.net.as_slice(),
-            )
-            .map_err(|_| SimError::Diverged {
-                time: self.time,
-                joint: first_bad(&self.stage_q, &self.stage_v),
-            })?;
-            self.kv[k].copy_from(a);
+            let a = aba(model, data, stage_q.as_slice(), stage_v.as_slice(), net.as_slice())
+                .map_err(|_| SimError::Diverged { time: *time, joint: first_bad(stage_q, stage_v) })?;
+            kv[k].copy_from(a);
         }
         let w = h / 6.0;
-        for i in 0..self.q.len() {
-            self.q[i] += w * (self.kq[0][i] + 2.0 * self.kq[1][i] + 2.0 * self.kq[2][i] + self.kq[3][i]);
-            self.v[i] += w * (self.kv[0][i] + 2.0 * self.kv[1][i] + 2.0 * self.kv[2][i] + self.kv[3][i]);
-        }
+        rk4_update(q, kq, w);
+        rk4_update(v, kv, w);
         Ok(())
     }
 
@@ -810,6 +798,23 @@ impl Plant {
     /// The settings.
     pub fn settings(&self) -> &PlantSettings {
         &self.settings
+    }
+}
+
+/// stage = x + c·k, entry by entry (over slices: nalgebra's iterators cost more).
+#[inline]
+fn stage_from(stage: &mut DVector<f64>, x: &DVector<f64>, c: f64, k: &DVector<f64>) {
+    for ((s, x), k) in stage.as_mut_slice().iter_mut().zip(x.as_slice()).zip(k.as_slice()) {
+        *s = x + c * k;
+    }
+}
+
+/// x += w·(k₀ + 2k₁ + 2k₂ + k₃), entry by entry.
+#[inline]
+fn rk4_update(x: &mut DVector<f64>, k: &[DVector<f64>; 4], w: f64) {
+    let slopes = k[0].as_slice().iter().zip(k[1].as_slice()).zip(k[2].as_slice()).zip(k[3].as_slice());
+    for (x, (((k0, k1), k2), k3)) in x.as_mut_slice().iter_mut().zip(slopes) {
+        *x += w * (k0 + 2.0 * k1 + 2.0 * k2 + k3);
     }
 }
 

@@ -84,6 +84,36 @@ fn commands_beyond_the_effort_limit_are_saturated() {
     assert_eq!(free.applied_torque(), [50.0]);
 }
 
+/// Joints without Coulomb or Stribeck friction skip the smooth sign's tanh: the torque is still
+/// the formula's to the bit, zeros' signs included.
+#[test]
+fn friction_without_a_coulomb_level_is_the_formula_to_the_bit() {
+    let mut f = Friction::none(3);
+    f.viscous = vec![0.0, 0.7, 2.5];
+    f.coulomb = vec![0.0, 0.0, 1.5];
+    f.stribeck = vec![0.0, 0.0, 0.3];
+    let formula = |i: usize, v: f64| {
+        let s = (v / f.coulomb_velocity).tanh();
+        let stribeck = if f.stribeck[i] != 0.0 {
+            f.stribeck[i] * (-(v / f.stribeck_velocity).powi(2)).exp()
+        } else {
+            0.0
+        };
+        f.viscous[i] * v + (f.coulomb[i] + stribeck) * s
+    };
+    let mut vs = vec![0.0, -0.0, 1e-300, -1e-300, 5e-324, 1e-3, -0.25, 7.0, -40.0, f64::MAX];
+    let mut x = 0.123_f64;
+    for _ in 0..2000 {
+        x = (x * 3.7 + 0.31).fract();
+        vs.push((x - 0.5) * 4.0);
+    }
+    for i in 0..3 {
+        for &v in &vs {
+            assert_eq!(f.torque(i, v).to_bits(), formula(i, v).to_bits(), "joint {i}, v = {v:e}");
+        }
+    }
+}
+
 #[test]
 fn coulomb_friction_opposes_motion() {
     let model = robots::load("planar3").unwrap();
