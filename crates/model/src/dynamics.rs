@@ -119,8 +119,14 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
         data.m[(i, i)] = subspace_dot(ji, &f) + ji.armature;
         let mut k = i;
         while let Some(p) = model.joints()[k].parent {
-            f = data.li_m_i[k].act_force(&f);
-            let mpi = subspace_dot(&model.joints()[p], &f);
+            let jp = &model.joints()[p];
+            let mpi = if jp.parent.is_some() {
+                f = data.li_m_i[k].act_force(&f);
+                subspace_dot(jp, &f)
+            } else {
+                // The root's entry is the last: it needs Sᵀ(X·f) only.
+                subspace_dot_of_act_force(&data.li_m_i[k], jp, &f)
+            };
             data.m[(p, i)] = mpi;
             data.m[(i, p)] = mpi;
             k = p;
@@ -276,6 +282,19 @@ fn subspace_dot(j: &Joint, f: &Force) -> f64 {
         Some((axis, sign)) => sign * f.angular[axis.index()],
         None => j.subspace.dot(f),
     }
+}
+
+/// Sᵀ(X·f): about ±e_k the angular component k of `act_force` alone, (R n)_k + (t × R l)_k,
+/// with its products and sums in `act_force`'s order.
+#[inline]
+fn subspace_dot_of_act_force(x: &Placement, j: &Joint, f: &Force) -> f64 {
+    let Some((axis, sign)) = j.unit_axis else { return subspace_dot(j, &x.act_force(f)) };
+    let (k, a, b) = axis.cyclic();
+    let r = &x.rotation;
+    let row = |i: usize, v: &Vec3| r[(i, 0)] * v.x + r[(i, 1)] * v.y + r[(i, 2)] * v.z;
+    let (la, lb) = (row(a, &f.linear), row(b, &f.linear));
+    let t = &x.translation;
+    sign * (row(k, &f.angular) + (t[a] * lb - t[b] * la))
 }
 
 /// m + S·x.
