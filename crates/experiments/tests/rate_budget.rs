@@ -121,9 +121,12 @@ fn without_the_new_keys_a_run_is_the_run_it_was() {
 
 #[test]
 fn a_budget_on_rt4_bounds_every_steps_iterations_and_is_counted() {
-    // 100 iterations: the unbudgeted run needs up to 615 in a step (after 9.2 s, where RT4 has
-    // left its velocity limits; a budget of 60 makes that run diverge at 9.24 s).
-    let budget = 100;
+    // 110 iterations: the unbudgeted run needs up to 615 in a step (after 9.2 s, where RT4 has
+    // left its velocity limits; a budget of 60 makes that run diverge at 9.24 s). The run is
+    // chaotic from there, so whether a given budget reaches the end moves with the last bits of
+    // the QP data: with the rows of M formed on demand, 100 diverges at 9.975 s (23 fallbacks)
+    // and 110 runs to its end (44 fallbacks; 100 did, with 17, before).
+    let budget = 110;
     let b = format!("controller.budget_iterations={budget}");
     let (s, json, log) = run("scenarios/ch4/rt4-himpc.toml", &[&b], "rt4-budget");
     assert!(s.ran_to_end(), "{}", s.status);
