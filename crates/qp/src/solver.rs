@@ -217,8 +217,8 @@ impl Solver {
     }
 
     /// Products with the rows over their nonzero spans, from the rows themselves, in place of
-    /// the dense rows of M = [Aₑ; C]L⁻ᵀ: each row's bound shift as aₖ·H⁻¹f, and with simple
-    /// bounds each row's value as aₖ·(L⁻ᵀv), where L⁻ᵀv is solved for the bounds anyway. For rows
+    /// the dense rows of M = [Aₑ; C]L⁻ᵀ: each row's bound shift as aₖ·H⁻¹f, and each row's value
+    /// as aₖ·(L⁻ᵀv), one triangular solve per iteration (which the simple bounds need anyway). For rows
     /// with leading and trailing zeros (an MPC's prediction rows are triangular) this is about
     /// half the work. The rows of M are then needed only for the working entries, so after
     /// [`Solver::update_hessian`] or [`Solver::update_constraints`] each is formed when it first
