@@ -408,16 +408,8 @@ pub fn potential_energy(model: &Model, data: &mut Data, q: &[f64]) -> Result<f64
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A deterministic sequence in [−1, 1).
-    struct Lcg(u64);
-
-    impl Lcg {
-        fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        }
-    }
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
     fn models() -> Vec<(String, Model)> {
         let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
@@ -441,11 +433,11 @@ mod tests {
             assert!(fast.joints().iter().any(|j| j.unit_axis.is_some()), "{name}");
             let n = fast.nv();
             let (mut df, mut dg) = (Data::new(&fast), Data::new(&general));
-            let mut rng = Lcg(7);
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
             for _ in 0..500 {
-                let q: Vec<f64> = (0..n).map(|_| 3.0 * rng.next()).collect();
-                let v: Vec<f64> = (0..n).map(|_| 2.0 * rng.next()).collect();
-                let a: Vec<f64> = (0..n).map(|_| 10.0 * rng.next()).collect();
+                let q: Vec<f64> = (0..n).map(|_| rng.gen_range(-3.0..3.0)).collect();
+                let v: Vec<f64> = (0..n).map(|_| rng.gen_range(-2.0..2.0)).collect();
+                let a: Vec<f64> = (0..n).map(|_| rng.gen_range(-10.0..10.0)).collect();
                 let tf = rnea(&fast, &mut df, &q, &v, &a).unwrap().clone();
                 let tg = rnea(&general, &mut dg, &q, &v, &a).unwrap();
                 assert_eq!(bits(tf.as_slice()), bits(tg.as_slice()), "{name}: rnea");
